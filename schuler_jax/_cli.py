@@ -1,0 +1,123 @@
+"""The `schuler-jax` command line.
+
+Each subcommand's handler returns a `CommandResult`: a flat dict (printed as one
+JSON object with `--json`) and the rows of a human-readable table. Bad input
+raises `ValueError`; `main` prints its message and exits with status 2.
+"""
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import jax
+
+
+@dataclass
+class CommandResult:
+    """What a subcommand computed: `data` for `--json`, `rows` for the table.
+
+    `rows` are `(label, value, unit)` strings; `title` heads the table.
+    """
+
+    data: dict
+    rows: list[tuple[str, str, str]] = field(default_factory=list)
+    title: str = ""
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a table"
+    )
+
+
+def add_earth_args(parser: argparse.ArgumentParser) -> None:
+    """`--R` and `--g` (defaults: Magnus's spherical Earth)."""
+    from ._earth import G_EARTH, R_EARTH
+
+    g = parser.add_argument_group("Earth model")
+    g.add_argument("--R", type=float, default=R_EARTH, help="Earth radius [m] (%(default)s)")
+    g.add_argument(
+        "--g", type=float, default=G_EARTH, help="gravity at radius R [m/s^2] (%(default)s)"
+    )
+
+
+def fmt(x, unit: str = "", digits: int = 10) -> str:
+    """A number for the table: finite values to `digits` significant digits."""
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    x = float(x)
+    if math.isnan(x):
+        return "undefined"
+    if math.isinf(x):
+        return "infinite"
+    return f"{x:.{digits}g}"
+
+
+def to_json_value(x):
+    """Python floats/bools for JSON; NaN (undefined) becomes null, inf stays Infinity."""
+    if isinstance(x, bool) or x is None or isinstance(x, str):
+        return x
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+def _print_result(res: CommandResult, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps({k: to_json_value(v) for k, v in res.data.items()}))
+        return
+    if res.title:
+        print(res.title)
+        print("-" * len(res.title))
+    w = max((len(r[0]) for r in res.rows), default=0)
+    wv = max((len(r[1]) for r in res.rows), default=0)
+    for label, value, unit in res.rows:
+        print(f"  {label:<{w}}  {value:>{wv}}  {unit}".rstrip())
+
+
+Registrar = Callable[[argparse._SubParsersAction], None]
+
+
+def _registrars() -> list[Registrar]:
+    from ._closed_forms_cli import register_modes, register_tune
+    from ._freefall_cli import register_freefall
+
+    return [register_modes, register_tune, register_freefall]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="schuler-jax",
+        description=(
+            "Closed forms and simulations of Schuler-tuned gyro-pendulums and body "
+            "pendulums (Magnus 1966) and of free fall on the rotating Earth "
+            "(Bucerius 1950). SI units throughout."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for register in _registrars():
+        register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `schuler-jax` and `python -m schuler_jax`."""
+    # The command line computes physics: float64 always (see the README).
+    jax.config.update("jax_enable_x64", True)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        res = args.handler(args)
+    except ValueError as err:
+        print(f"schuler-jax {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    _print_result(res, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

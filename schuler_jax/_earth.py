@@ -1,0 +1,70 @@
+"""The Earth model: a homogeneous rotating sphere."""
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from ._custom_types import Scalar, ScalarLike
+from ._validate import finite, positive
+
+# Magnus (1966) quotes T_S = 84.4 min: with R = 6.371e6 m and g = 9.81 m/s^2,
+# T_S = 2 pi sqrt(R/g) = 5063.48 s = 84.39 min. Omega: sidereal rotation rate
+# of the Earth (IERS, 7.292115e-5 rad/s).
+R_EARTH = 6.371e6
+G_EARTH = 9.81
+OMEGA_EARTH = 7.292115e-5
+
+
+class Earth(eqx.Module):
+    """A spherical, rotating Earth with homogeneous gravity at its surface.
+
+    **Arguments:**
+
+    - `R`: radius of the sphere on which the suspension point moves [m].
+    - `g`: gravitational acceleration at radius `R` (mass attraction only, no
+        centrifugal part) [m/s^2].
+    - `Omega`: rotation rate about the polar axis [rad/s]; 0 for a non-rotating Earth.
+
+    The defaults reproduce Magnus (1966): $T_S = 2\\pi\\sqrt{R/g} = 84.39$ min.
+    """
+
+    R: Scalar
+    g: Scalar
+    Omega: Scalar
+
+    def __init__(
+        self,
+        R: ScalarLike = R_EARTH,
+        g: ScalarLike = G_EARTH,
+        Omega: ScalarLike = OMEGA_EARTH,
+    ):
+        self.R = positive("R", R, "m")
+        self.g = positive("g", g, "m/s^2")
+        self.Omega = finite("Omega", Omega, "rad/s")
+
+    @property
+    def mu(self) -> Scalar:
+        """Gravitational parameter $g R^2$ [m^3/s^2] (for heave, $g(r) = \\mu/r^2$)."""
+        return self.g * self.R**2
+
+    @property
+    def schuler_frequency(self) -> Scalar:
+        """Schuler angular frequency $\\omega_S = \\sqrt{g/R}$ [rad/s]."""
+        return jnp.sqrt(self.g / self.R)
+
+    @property
+    def schuler_period(self) -> Scalar:
+        """Schuler period $T_S = 2\\pi\\sqrt{R/g}$ [s] (84.39 min by default)."""
+        return 2 * jnp.pi * jnp.sqrt(self.R / self.g)
+
+    @property
+    def orbital_speed(self) -> Scalar:
+        """$\\sqrt{g R}$ [m/s], the speed scale of the linear theory (7905.66 m/s)."""
+        return jnp.sqrt(self.g * self.R)
+
+
+def default_earth(earth: Earth | None) -> Earth:
+    """`earth`, or the default Earth (built lazily, after the user enabled x64)."""
+    return Earth() if earth is None else earth
+
+
+__all__ = ["Earth", "default_earth", "R_EARTH", "G_EARTH", "OMEGA_EARTH"]

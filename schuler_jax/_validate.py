@@ -1,0 +1,76 @@
+"""Validation of physical parameters, eager or traced.
+
+A concrete bad value raises `ValueError` at once, naming the parameter and its
+allowed range. A traced value (a design built inside `jit` or `vmap`) cannot be
+inspected on the host, so it is wrapped in `eqx.error_if`, which raises the same
+message at run time; the returned array must be stored, or the check is dropped.
+"""
+
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._x64 import ensure_x64
+
+
+def as_float(name: str, value) -> jax.Array:
+    """Convert `value` to a float64 array, refusing float32 mode and non-numbers."""
+    ensure_x64()
+    if isinstance(value, jax.core.Tracer):
+        if not jnp.issubdtype(value.dtype, jnp.floating):
+            value = value.astype(jnp.float64)
+        return value
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"`{name}` must be a real number, got {value!r}.") from err
+    return jnp.asarray(arr)
+
+
+def as_scalar(name: str, value) -> jax.Array:
+    """`as_float`, and require a scalar (shape `()`)."""
+    arr = as_float(name, value)
+    if arr.shape != ():
+        raise ValueError(
+            f"`{name}` must be a scalar, got shape {arr.shape}. To study a batch of "
+            "designs, build them under `jax.vmap` (see the README)."
+        )
+    return arr
+
+
+def check(
+    name: str, value: jax.Array, ok: jax.Array | bool, allowed: str
+) -> jax.Array:
+    """Return `value`, raising if `ok` is false (now if concrete, at run time if traced).
+
+    `allowed` states the allowed range in words, e.g. "> 0 kg".
+    """
+    msg = f"`{name}` must be finite and {allowed}"
+    if isinstance(value, jax.core.Tracer) or isinstance(ok, jax.core.Tracer):
+        return eqx.error_if(value, jnp.logical_not(ok), msg + " (checked under jit).")
+    if not bool(np.all(np.asarray(ok))):
+        shown = np.asarray(value)
+        shown = float(shown) if shown.ndim == 0 else shown
+        raise ValueError(f"{msg}; got {shown}.")
+    return value
+
+
+def positive(name: str, value, unit: str) -> jax.Array:
+    """A finite scalar > 0."""
+    arr = as_scalar(name, value)
+    return check(name, arr, jnp.isfinite(arr) & (arr > 0), f"> 0 {unit}".rstrip())
+
+
+def finite(name: str, value, unit: str = "") -> jax.Array:
+    """A finite scalar of any sign."""
+    arr = as_scalar(name, value)
+    return check(name, arr, jnp.isfinite(arr), f"real{' [' + unit + ']' if unit else ''}")
+
+
+def is_concrete(*values) -> bool:
+    return not any(isinstance(v, jax.core.Tracer) for v in values)
+
+
+__all__ = ["as_float", "as_scalar", "check", "finite", "is_concrete", "positive"]
