@@ -38,9 +38,14 @@ def add_earth_args(parser: argparse.ArgumentParser) -> None:
     from ._earth import G_EARTH, R_EARTH
 
     g = parser.add_argument_group("Earth model")
-    g.add_argument("--R", type=float, default=R_EARTH, help="Earth radius [m] (%(default)s)")
     g.add_argument(
-        "--g", type=float, default=G_EARTH, help="gravity at radius R [m/s^2] (%(default)s)"
+        "--R", type=float, default=R_EARTH, help="Earth radius [m] (%(default)s)"
+    )
+    g.add_argument(
+        "--g",
+        type=float,
+        default=G_EARTH,
+        help="gravity at radius R [m/s^2] (%(default)s)",
     )
 
 

@@ -7,9 +7,13 @@ from ._cli import CommandResult, add_earth_args, add_json_flag, fmt
 
 def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:
     g = parser.add_argument_group("design (SI units)")
-    g.add_argument("--m", type=float, required=True, help="mass of rotor + housing [kg]")
     g.add_argument(
-        "--A", type=float, required=True,
+        "--m", type=float, required=True, help="mass of rotor + housing [kg]"
+    )
+    g.add_argument(
+        "--A",
+        type=float,
+        required=True,
         help="transverse moment of inertia about the suspension point [kg m^2]",
     )
     g.add_argument(
@@ -17,11 +21,16 @@ def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:
     )
     if with_z:
         g.add_argument(
-            "--z-M", dest="z_M", type=float, required=True,
+            "--z-M",
+            dest="z_M",
+            type=float,
+            required=True,
             help="distance of the centre of mass below the suspension point [m]",
         )
     g.add_argument(
-        "--H0", type=float, default=0.0,
+        "--H0",
+        type=float,
+        default=0.0,
         help="axial angular momentum (rotor spin) [kg m^2/s]; 0: body pendulum",
     )
 

@@ -7,4 +7,13 @@ ScalarLike = float | ArrayLike
 BoolScalar = Bool[Array, ""]
 Vector3 = Float[Array, "3"]
 
-__all__ = ["Array", "ArrayLike", "Bool", "BoolScalar", "Float", "Scalar", "ScalarLike", "Vector3"]
+__all__ = [
+    "Array",
+    "ArrayLike",
+    "Bool",
+    "BoolScalar",
+    "Float",
+    "Scalar",
+    "ScalarLike",
+    "Vector3",
+]

@@ -6,7 +6,6 @@ inspected on the host, so it is wrapped in `eqx.error_if`, which raises the same
 message at run time; the returned array must be stored, or the check is dropped.
 """
 
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -40,9 +39,7 @@ def as_scalar(name: str, value) -> jax.Array:
     return arr
 
 
-def check(
-    name: str, value: jax.Array, ok: jax.Array | bool, allowed: str
-) -> jax.Array:
+def check(name: str, value: jax.Array, ok: jax.Array | bool, allowed: str) -> jax.Array:
     """Return `value`, raising if `ok` is false (now if concrete, at run time if traced).
 
     `allowed` states the allowed range in words, e.g. "> 0 kg".
@@ -66,7 +63,9 @@ def positive(name: str, value, unit: str) -> jax.Array:
 def finite(name: str, value, unit: str = "") -> jax.Array:
     """A finite scalar of any sign."""
     arr = as_scalar(name, value)
-    return check(name, arr, jnp.isfinite(arr), f"real{' [' + unit + ']' if unit else ''}")
+    return check(
+        name, arr, jnp.isfinite(arr), f"real{' [' + unit + ']' if unit else ''}"
+    )
 
 
 def is_concrete(*values) -> bool:

@@ -83,13 +83,17 @@ def test_modes_satisfy_characteristic_equation_and_vieta(earth):
     eps = 4 * A * k / H0**2
     assert float(fast.omega_nutation) == pytest.approx(w1, rel=2 * eps)
     assert float(fast.omega_precession) == pytest.approx(w2, rel=2 * eps)
-    assert float(md.period_precession) == pytest.approx(2 * math.pi / abs(w2), rel=1e-15)
+    assert float(md.period_precession) == pytest.approx(
+        2 * math.pi / abs(w2), rel=1e-15
+    )
 
 
 def test_modes_negative_spin_mirror(earth):
     md = sj.modes(gyro(z_M=2e-5), earth)
     mdm = sj.modes(gyro(spin=-2 * math.pi * 400, z_M=2e-5), earth)
-    assert float(mdm.omega_nutation) == pytest.approx(-float(md.omega_nutation), rel=1e-15)
+    assert float(mdm.omega_nutation) == pytest.approx(
+        -float(md.omega_nutation), rel=1e-15
+    )
     assert float(mdm.omega_precession) == pytest.approx(
         -float(md.omega_precession), rel=1e-15
     )
@@ -176,7 +180,9 @@ def test_tuned_precession_period_is_schuler_like(earth):
     # w2^2 = (g/R)[1 - 3(C - A)/(m z R)] at any tuned root.
     w2 = float(tn.omega_precession)
     z = float(tn.z_M_nu2)
-    assert w2**2 == pytest.approx((G / R) * (1 - 3 * (3e-3 - 4e-3) / (2 * z * R)), rel=1e-12)
+    assert w2**2 == pytest.approx(
+        (G / R) * (1 - 3 * (3e-3 - 4e-3) / (2 * z * R)), rel=1e-12
+    )
     assert float(tn.period_precession) / 60 == pytest.approx(84.39, abs=0.01)
 
 
@@ -212,9 +218,8 @@ def test_body_pendulum_root_of_cubic(earth):
     zb = 4e-3 / (2.0 * R)
     assert float(tn.z_M_body) == pytest.approx(zb, rel=1e-15)
     assert float(tn.z_M_nu2) == pytest.approx(zb, rel=1e-9)  # double root at H0 = 0
-    assert abs(float(sj.tuning_cubic(zb, d, earth))) == 0.0 or abs(
-        float(sj.tuning_cubic(zb, d, earth))
-    ) < 1e-30
+    # ...and zb zeroes the cubic exactly up to round-off of its terms (relative to m^3 g R^2 z^3).
+    assert abs(float(sj.tuning_cubic(zb, d, earth))) < 1e-15 * 8 * G * R**2 * zb**3
 
 
 # --- gradients ---------------------------------------------------------------
@@ -238,10 +243,9 @@ def test_gradient_of_tuning_root(earth, field):
     base = gyro()
     tune = jax.jit(lambda d: sj.tuning(d, earth).z_M_nu2)
     g = jax.grad(tune)(base)
-    for f in (field,):
-        x0 = float(getattr(base, f))
-        fd = central_difference(lambda x: float(tune(base.replace(**{f: x}))), x0)
-        assert float(getattr(g, f)) == pytest.approx(fd, rel=1e-6)
+    x0 = float(getattr(base, field))
+    fd = central_difference(lambda x: float(tune(base.replace(**{field: x}))), x0)
+    assert float(getattr(g, field)) == pytest.approx(fd, rel=1e-6)
 
 
 @pytest.mark.parametrize("field", (*FIELDS, "z_M"))
@@ -295,11 +299,17 @@ def test_vmap_over_designs(earth):
         assert float(z[i]) == pytest.approx(float(zi), rel=1e-14)
         assert float(T[i]) == pytest.approx(float(Ti), rel=1e-14)
     # And a batched module from a vmapped constructor works with every closed form.
-    designs = jax.vmap(lambda s: sj.GyroPendulum(2.0, 4e-3, 3e-3, 2e-5, s))(spins * 1e-3)
+    designs = jax.vmap(lambda s: sj.GyroPendulum(2.0, 4e-3, 3e-3, 2e-5, s))(
+        spins * 1e-3
+    )
     assert designs.H0.shape == (7,)
     per = jax.vmap(lambda d: sj.modes(d, earth).omega_nutation)(designs)
     loop = [
-        float(sj.modes(sj.GyroPendulum(2.0, 4e-3, 3e-3, 2e-5, float(s)), earth).omega_nutation)
+        float(
+            sj.modes(
+                sj.GyroPendulum(2.0, 4e-3, 3e-3, 2e-5, float(s)), earth
+            ).omega_nutation
+        )
         for s in spins * 1e-3
     ]
     np.testing.assert_allclose(np.asarray(per), loop, rtol=1e-14)

@@ -1,0 +1,110 @@
+"""Parameter objects: validation that names the parameter, x64 policy, pytrees."""
+
+import os
+import subprocess
+import sys
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import pytest
+
+import schuler_jax as sj
+
+GOOD = dict(m=2.0, A=4e-3, C=3e-3, z_M=2.5e-5, H0=2.5)
+
+
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("m", -1.0, "`m` must be finite and > 0 kg"),
+        ("m", 0.0, "`m` must be finite and > 0 kg"),
+        ("m", float("nan"), "`m`"),
+        ("A", 0.0, "`A` must be finite and > 0 kg m^2"),
+        ("A", -4e-3, "`A`"),
+        ("C", -1e-3, "`C` must be finite and in [0, 2 A]"),
+        ("C", 9e-3, "`C` must be finite and in [0, 2 A]"),
+        ("C", float("nan"), "`C`"),
+        ("z_M", float("inf"), "`z_M` must be finite"),
+        ("H0", float("nan"), "`H0` must be finite"),
+        ("m", [1.0, 2.0], "`m` must be a scalar"),
+        ("A", "heavy", "`A` must be a real number"),
+    ],
+)
+def test_design_rejects_bad_input(field, value, words):
+    with pytest.raises(ValueError) as err:
+        sj.GyroPendulum(**{**GOOD, field: value})
+    assert words in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("R", -1.0), ("R", 0.0), ("g", 0.0), ("g", float("nan")), ("Omega", float("inf"))],
+)
+def test_earth_rejects_bad_input(field, value):
+    with pytest.raises(ValueError, match=f"`{field}` must be finite"):
+        sj.Earth(**{field: value})
+
+
+def test_bad_input_under_jit_raises():
+    make = jax.jit(lambda m: sj.GyroPendulum(**{**GOOD, "m": m}).m)
+    assert float(make(3.0)) == 3.0
+    with pytest.raises(Exception, match="`m` must be finite and > 0 kg"):
+        make(-3.0).block_until_ready()
+
+
+def test_fields_are_float64_arrays_and_module_is_immutable():
+    d = sj.GyroPendulum(m=2, A=1, C=1, z_M=0, H0=0)  # ints are converted
+    for leaf in jax.tree_util.tree_leaves(d):
+        assert leaf.dtype == jnp.float64 and leaf.shape == ()
+    with pytest.raises(AttributeError):
+        d.m = 3.0
+    assert eqx.tree_equal(d.replace(m=2.0), d)
+
+
+def test_from_rotor():
+    d = sj.GyroPendulum.from_rotor(
+        rotor_mass=1.5,
+        rotor_A=2e-3,
+        rotor_C=1e-3,
+        spin=2500.0,
+        housing_mass=0.5,
+        housing_A=2e-3,
+        housing_C=5e-4,
+        z_M=1e-5,
+    )
+    assert float(d.m) == 2.0 and float(d.A) == 4e-3
+    assert float(d.C) == pytest.approx(1.5e-3, rel=1e-15)
+    assert float(d.H0) == pytest.approx(2.5, rel=1e-15)
+    with pytest.raises(ValueError, match="`rotor_C`"):
+        sj.GyroPendulum.from_rotor(rotor_mass=1.0, rotor_A=1.0, rotor_C=0.0, spin=1.0)
+    with pytest.raises(ValueError, match="`housing_mass`"):
+        sj.GyroPendulum.from_rotor(
+            rotor_mass=1.0, rotor_A=1.0, rotor_C=1.0, spin=1.0, housing_mass=-1.0
+        )
+
+
+def test_earth_defaults_reproduce_magnus():
+    e = sj.Earth()
+    assert float(e.orbital_speed) == pytest.approx(7905.66, abs=0.01)
+    assert float(e.schuler_period) == pytest.approx(5063.48, abs=0.01)
+
+
+def test_float32_mode_is_refused_with_instructions():
+    code = (
+        "import schuler_jax as sj\n"
+        "try:\n"
+        "    sj.GyroPendulum(m=1.0, A=1.0, C=1.0)\n"
+        "except sj.Float64RequiredError as e:\n"
+        "    print('REFUSED', e)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    ).stdout
+    assert out.startswith("REFUSED")
+    assert "jax_enable_x64" in out
