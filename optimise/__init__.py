@@ -1,0 +1,1 @@
+"""Design-optimisation programs built on schuler_jax (run from the repo root)."""
