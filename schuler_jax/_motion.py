@@ -1,26 +1,217 @@
-"""Motion of the suspension point A on the rotating Earth (base interface).
+"""Motion of the suspension point A on the rotating Earth.
 
 Every carrier motion gives, in the INERTIAL (non-rotating, Earth-centred) frame,
 the position $R(t)$ of A, its velocity $v = \\dot R$ and acceleration
 $\\dot v = \\ddot R$, Earth rotation included. Inertial axes: z along the polar
 axis, x through the prime meridian at t = 0.
+
+The linear model, Magnus (1966) eq. (17), needs the horizontal parts of the
+inertial $v$ and $\\dot v$ in a horizontal frame carried along WITHOUT TWISTING
+about the vertical (parallel transport, physics.md section 1). `horizontal(t)`
+returns them as complex numbers in that frame, together with the angle $\\psi$
+from geographic East to its first axis $f_1$. Geographic East/North axes twist
+about the vertical at $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ relative to
+inertial space; the transported frame does not, so, seen from East/North, it
+turns the other way: $\\dot\\psi = -w_z$ (a Foucault pendulum's swing plane:
+clockwise seen from above in the northern hemisphere). At t = 0 the two frames
+coincide, $\\psi(0) = 0$.
+
+$\\psi(t) = -\\int_0^t w_z\\,ds$ has no closed form for a general course. It is
+computed by Gauss-Legendre quadrature on each interval between the breakpoints
+of the manoeuvre profiles (where every profile is analytic, so the rule
+converges geometrically): 24 nodes per interval give ~1e-15 rad for the
+one-hour scenarios. Its time derivative is supplied exactly ($-w_z$) by a custom
+JVP, so the frame's twist rate is exact, not a quadrature derivative.
 """
 
 import abc
+import functools
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from ._custom_types import Scalar, ScalarLike, Vector3
+from ._custom_types import Array, Scalar, ScalarLike, Vector3
 from ._earth import Earth, default_earth
-from ._validate import check, finite
+from ._validate import as_scalar, check, finite, positive
+
+# Gauss-Legendre nodes for the per-interval quadratures (psi, and the planar
+# development of a manoeuvring course). The integrands are analytic on each
+# interval and vary slowly (minutes), so 24 nodes is far beyond convergence.
+_GL_N = 24
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(_GL_N)
+
+# Below this distance from the polar axis (as sin of colatitude) East/North are
+# undefined; quantities referring to them fail with a message instead of NaN.
+_POLE_EPS = 1e-9
+
+
+# --------------------------------------------------------------------------
+# Quadrature with an exact time derivative
+# --------------------------------------------------------------------------
+
+
+def _segment_quadrature(integrand, edges, t):
+    """$\\int_0^t$ integrand, by Gauss-Legendre on each interval between `edges`."""
+    t = jnp.asarray(t, dtype=float)
+    lo = jnp.minimum(0.0, t)
+    hi = jnp.maximum(0.0, t)
+    cut = jnp.clip(jnp.sort(edges), lo, hi)
+    e = jnp.concatenate([lo[None], cut, hi[None]])
+    a, b = e[:-1], e[1:]
+    half = 0.5 * (b - a)
+    nodes = (0.5 * (a + b))[:, None] + half[:, None] * jnp.asarray(_GL_X)[None, :]
+    weights = (half[:, None] * jnp.asarray(_GL_W)[None, :]).ravel()
+    values = jax.vmap(integrand)(nodes.ravel())
+    total = jnp.tensordot(weights, values, axes=1)
+    return jnp.where(t >= 0, total, -total)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _integral(integrand, edges_of, params, t):
+    """$\\int_0^t$ integrand(params, s) ds with the exact derivative in t.
+
+    The primal is a quadrature; its t-derivative is the integrand itself, so
+    velocities and accelerations built on it are exact, not differentiated
+    quadrature rules.
+    """
+    return _segment_quadrature(lambda s: integrand(params, s), edges_of(params), t)
+
+
+@_integral.defjvp
+def _integral_jvp(integrand, edges_of, primals, tangents):
+    params, t = primals
+    dparams, dt = tangents
+    out, dout = jax.jvp(
+        lambda p: _segment_quadrature(lambda s: integrand(p, s), edges_of(p), t),
+        (params,),
+        (dparams,),
+    )
+    return out, dout + integrand(params, t) * dt
+
+
+# --------------------------------------------------------------------------
+# Geometry helpers
+# --------------------------------------------------------------------------
+
+
+def geocentric_unit(lat: Scalar, lon: Scalar) -> Vector3:
+    """Unit radial vector n at latitude/longitude [rad] in Earth-fixed axes."""
+    cl = jnp.cos(lat)
+    return jnp.stack([cl * jnp.cos(lon), cl * jnp.sin(lon), jnp.sin(lat)])
+
+
+def _east_north(lon: Scalar, lat: Scalar) -> tuple[Vector3, Vector3]:
+    """Unit East and North vectors at (lat, lon) [rad] (same axes as lon)."""
+    sl, cl = jnp.sin(lon), jnp.cos(lon)
+    sp, cp = jnp.sin(lat), jnp.cos(lat)
+    east = jnp.stack([-sl, cl, jnp.zeros_like(sl)])
+    north = jnp.stack([-sp * cl, -sp * sl, cp])
+    return east, north
+
+
+def _rot_z(angle: Scalar, x: Vector3) -> Vector3:
+    """Rotate `x` by `angle` [rad] about the polar axis (Earth-fixed -> inertial)."""
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.stack([c * x[0] - s * x[1], s * x[0] + c * x[1], x[2]])
+
+
+def _latlon(x: Vector3) -> tuple[Scalar, Scalar]:
+    """Latitude and longitude [rad] of the direction `x` (lon = 0 on the axis)."""
+    rho2 = x[0] ** 2 + x[1] ** 2
+    # Safe hypot: its derivative is undefined on the axis, where lon is anyway.
+    rho = jnp.where(rho2 > 0, jnp.sqrt(jnp.where(rho2 > 0, rho2, 1.0)), 0.0)
+    lat = jnp.arctan2(x[2], rho)
+    on_axis = rho2 == 0
+    lon = jnp.arctan2(jnp.where(on_axis, 0.0, x[1]), jnp.where(on_axis, 1.0, x[0]))
+    return lat, lon
+
+
+def _cos_sinc_sqrt(u: Scalar) -> tuple[Scalar, Scalar]:
+    """$\\cos\\sqrt u$ and $\\sin\\sqrt u/\\sqrt u$, smooth (and differentiable) at u = 0."""
+    small = u < 1e-2
+    r = jnp.sqrt(jnp.where(small, 1.0, u))
+    # Taylor series to u^5: the next term is < 3e-21 for u < 1e-2.
+    us = jnp.where(small, u, 0.0)
+    c_small = 1 - us / 2 + us**2 / 24 - us**3 / 720 + us**4 / 40320 - us**5 / 3628800
+    s_small = (
+        1 - us / 6 + us**2 / 120 - us**3 / 5040 + us**4 / 362880 - us**5 / 39916800
+    )
+    return (
+        jnp.where(small, c_small, jnp.cos(r)),
+        jnp.where(small, s_small, jnp.sin(r) / r),
+    )
+
+
+def _exp_map(n0: Vector3, tangent: Vector3, radius: Scalar) -> Vector3:
+    """Unit vector reached from `n0` along the great circle of `tangent` [m]
+    (tangent at n0) for a distance |tangent| on a sphere of `radius` [m]."""
+    u = jnp.sum(tangent**2) / radius**2
+    c, sc = _cos_sinc_sqrt(u)
+    return c * n0 + sc * tangent / radius
+
+
+def _smoothstep(x):
+    """Quintic smoothstep: 0 for x <= 0, 1 for x >= 1, C^2 (so manoeuvre
+    accelerations built from its derivative are C^1)."""
+    x = jnp.clip(x, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+
+
+def _smoothstep_integral(x):
+    """$\\int_0^x$ smoothstep, exact for all x (slope 1 beyond x = 1)."""
+    xc = jnp.clip(x, 0.0, 1.0)
+    return xc**4 * (2.5 - 3.0 * xc + xc**2) + jnp.maximum(x - 1.0, 0.0)
+
+
+def _pole_guard(value, rho2, what: str):
+    return eqx.error_if(
+        value,
+        rho2 < _POLE_EPS**2,
+        f"{what}: the suspension point is at a pole, where East/North (and so "
+        "`psi`, `lon`, `to_east_north`) are undefined. The inertial kinematics "
+        "(`position`, `velocity`, `acceleration`) remain valid there.",
+    )
+
+
+ArrayLikeC = Array | complex | float
+
+# --------------------------------------------------------------------------
+# Interface
+# --------------------------------------------------------------------------
+
+
+class HorizontalKinematics(eqx.Module):
+    """Horizontal kinematics of A for the linear model, Magnus (1966) eq. (17).
+
+    **Fields:**
+
+    - `v`: inertial horizontal velocity of A in the non-twisting transported
+        frame, $v\\cdot f_1 + i\\,v\\cdot f_2$ [m/s] (complex128; $f_2 = n\\times f_1$,
+        so multiplying by i is $n\\times$, anticlockwise seen from above).
+    - `vdot`: inertial horizontal acceleration, same frame [m/s^2].
+    - `psi`: angle from geographic East to $f_1$, anticlockwise [rad]; East/North
+        components are `exp(1j * psi) * z` (x = east, y = north). $\\psi(0) = 0$
+        and $\\dot\\psi = -(\\Omega + \\dot\\lambda)\\sin\\varphi$.
+    - `lat`, `lon`: geocentric latitude and geographic (Earth-fixed) longitude
+        of A [rad].
+    - `twist`: $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ [rad/s], the rate at which
+        East/North axes turn about the vertical in inertial space ($= -\\dot\\psi$).
+    """
+
+    v: Array
+    vdot: Array
+    psi: Scalar
+    lat: Scalar
+    lon: Scalar
+    twist: Scalar
 
 
 class AbstractMotion(eqx.Module):
     """A motion of the suspension point. Subclasses implement `position`;
-    `velocity` and `acceleration` default to forward-mode autodiff of it and may
-    be overridden by closed forms.
+    `velocity` and `acceleration` default to forward-mode autodiff of it (exact,
+    not finite differences) and may be overridden by closed forms.
 
     All methods take one scalar time `t` [s] and are written for one trajectory;
     batch with `jax.vmap`.
@@ -40,17 +231,108 @@ class AbstractMotion(eqx.Module):
         """Inertial acceleration $\\dot v = \\ddot R$ [m/s^2]."""
         return jax.jacfwd(self.velocity)(jnp.asarray(t, dtype=float))
 
+    def n(self, t: ScalarLike) -> Vector3:
+        """Unit radial vector $n = R/|R|$ at A (geocentric zenith), inertial."""
+        r = self.position(t)
+        return r / jnp.linalg.norm(r)
 
-def geocentric_unit(lat: Scalar, lon: Scalar) -> Vector3:
-    """Unit radial vector n at latitude/longitude [rad] in Earth-fixed axes."""
-    cl = jnp.cos(lat)
-    return jnp.stack([cl * jnp.cos(lon), cl * jnp.sin(lon), jnp.sin(lat)])
+    def forward(self, t: ScalarLike) -> Vector3:
+        """Unit horizontal vector along the carrier's heading (inertial); the
+        body axes of short-period perturbations (roll, pitch) hang on it.
+        Default: geographic North."""
+        lat, lon_in = _latlon(self.position(t))
+        return _east_north(lon_in, lat)[1]
+
+    def twist(self, t: ScalarLike) -> Scalar:
+        """Vertical angular velocity of the East/North axes at A,
+        $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ [rad/s] (physics.md, section 1).
+
+        Written as $n_z (n_x \\dot n_y - n_y \\dot n_x)/(n_x^2 + n_y^2)$ in inertial
+        axes, which is $\\dot\\lambda_{inertial} \\sin\\varphi$; fails at a pole.
+        """
+        t = jnp.asarray(t, dtype=float)
+        nn, dn = jax.jvp(self.n, (t,), (jnp.ones_like(t),))
+        rho2 = nn[0] ** 2 + nn[1] ** 2
+        safe = jnp.where(rho2 > 0, rho2, 1.0)
+        w = nn[2] * (nn[0] * dn[1] - nn[1] * dn[0]) / safe
+        return _pole_guard(w, rho2, "twist")
+
+    def _psi_breakpoints(self) -> Array:
+        """Times [s] where a profile of the motion is not analytic (quadrature
+        interval edges for `psi`). Default: none."""
+        return jnp.zeros((0,))
+
+    def psi(self, t: ScalarLike) -> Scalar:
+        """Angle $\\psi$ from East to the transported axis $f_1$ [rad]:
+        $\\psi(t) = -\\int_0^t w_z\\,ds$, by per-interval Gauss-Legendre quadrature
+        (see the module docstring); $\\dot\\psi = -w_z$ exactly."""
+        return -_integral(
+            _twist_integrand, type(self)._psi_breakpoints, self, as_scalar("t", t)
+        )
+
+    def horizontal(self, t: ScalarLike) -> HorizontalKinematics:
+        """Horizontal kinematics of A in the non-twisting transported frame, the
+        forcing of Magnus (1966) eq. (17): see `HorizontalKinematics`.
+
+        **Arguments:**
+
+        - `t`: time [s].
+
+        **Returns:** a `HorizontalKinematics`.
+        """
+        t = as_scalar("t", t)
+        r, v, a = self.position(t), self.velocity(t), self.acceleration(t)
+        lat, lon_in = _latlon(r)
+        east, north = _east_north(lon_in, lat)
+        psi = self.psi(t)
+        rot = _cis(-psi)
+        return HorizontalKinematics(
+            v=jax.lax.complex(v @ east, v @ north) * rot,
+            vdot=jax.lax.complex(a @ east, a @ north) * rot,
+            psi=psi,
+            lat=lat,
+            lon=_wrap(lon_in - self.earth.Omega * t),
+            twist=self.twist(t),
+        )
+
+    def to_east_north(self, z: ArrayLikeC, t: ScalarLike) -> Array:
+        """Transported-frame complex horizontal vector -> East + i North."""
+        return _cis(self.psi(t)) * jnp.asarray(z, dtype=complex)
+
+    def from_east_north(self, z: ArrayLikeC, t: ScalarLike) -> Array:
+        """East + i North complex horizontal vector -> transported frame."""
+        return _cis(-self.psi(t)) * jnp.asarray(z, dtype=complex)
+
+
+def _twist_integrand(motion, s):
+    return motion.twist(s)
+
+
+def _cis(angle):
+    """$e^{i\\,angle}$ as complex128 (strict dtype promotion forbids 1j * float)."""
+    return jax.lax.complex(jnp.cos(angle), jnp.sin(angle))
+
+
+def _wrap(angle):
+    """Wrap an angle [rad] into (-pi, pi]."""
+    return jnp.pi - jnp.mod(jnp.pi - angle, 2 * jnp.pi)
+
+
+def _latitude(name: str, value) -> Array:
+    lat = finite(name, value, "deg")
+    return check(name, lat, jnp.abs(lat) <= 90, "in [-90, 90] deg")
+
+
+# --------------------------------------------------------------------------
+# Carriers
+# --------------------------------------------------------------------------
 
 
 class AtRest(AbstractMotion):
     """A at rest on the rotating Earth at geocentric latitude `lat` [deg] and
     longitude `lon` [deg]: uniform circular motion about the polar axis,
-    $|v| = \\Omega R \\cos(\\mathrm{lat})$, centripetal $\\dot v$.
+    $|v| = \\Omega R \\cos(\\mathrm{lat})$, centripetal $\\dot v$. Closed forms
+    throughout, including $\\psi = -\\Omega t \\sin(\\mathrm{lat})$.
     """
 
     lat_deg: Scalar
@@ -60,8 +342,7 @@ class AtRest(AbstractMotion):
     def __init__(
         self, lat: ScalarLike, lon: ScalarLike = 0.0, earth: Earth | None = None
     ):
-        lat = finite("lat", lat, "deg")
-        self.lat_deg = check("lat", lat, jnp.abs(lat) <= 90, "in [-90, 90] deg")
+        self.lat_deg = _latitude("lat", lat)
         self.lon_deg = finite("lon", lon, "deg")
         self.earth = default_earth(earth)
 
@@ -82,5 +363,399 @@ class AtRest(AbstractMotion):
         a = self.earth.Omega**2 * self.earth.R * jnp.cos(lat)
         return jnp.stack([-a * jnp.cos(lon), -a * jnp.sin(lon), jnp.zeros_like(a)])
 
+    def twist(self, t: ScalarLike) -> Scalar:
+        return (
+            self.earth.Omega
+            * jnp.sin(jnp.deg2rad(self.lat_deg))
+            * jnp.ones_like(jnp.asarray(t, dtype=float))
+        )
 
-__all__ = ["AbstractMotion", "AtRest", "geocentric_unit"]
+    def psi(self, t: ScalarLike) -> Scalar:
+        return -self.twist(t) * jnp.asarray(t, dtype=float)
+
+    def horizontal(self, t: ScalarLike) -> HorizontalKinematics:
+        # East/North: v = Omega R cos(lat) east; the centripetal acceleration
+        # Omega^2 R cos(lat), towards the axis, has horizontal part
+        # Omega^2 R cos(lat) sin(lat) to the north.
+        t = as_scalar("t", t)
+        lat = jnp.deg2rad(self.lat_deg)
+        wR = self.earth.Omega * self.earth.R * jnp.cos(lat)
+        psi = self.psi(t)
+        rot = _cis(-psi)
+        zero = jnp.zeros_like(wR)
+        return HorizontalKinematics(
+            v=jax.lax.complex(wR, zero) * rot,
+            vdot=jax.lax.complex(zero, self.earth.Omega * wR * jnp.sin(lat)) * rot,
+            psi=psi,
+            lat=lat,
+            lon=_wrap(jnp.deg2rad(self.lon_deg)),
+            twist=self.twist(t),
+        )
+
+
+class SpeedChange(eqx.Module):
+    """A smooth change of speed: $V \\to V + \\Delta V$ along a quintic smoothstep.
+
+    **Arguments:**
+
+    - `start`: time the change begins [s].
+    - `delta`: speed change [m/s] (negative: slowing down).
+    - `duration`: time the change takes [s], > 0. The along-track acceleration
+        peaks at $1.875\\,\\Delta V/\\mathrm{duration}$ and is C^1 in time.
+    """
+
+    start: Scalar
+    delta: Scalar
+    duration: Scalar
+
+    def __init__(self, start: ScalarLike, delta: ScalarLike, duration: ScalarLike):
+        self.start = finite("start", start, "s")
+        self.delta = finite("delta", delta, "m/s")
+        self.duration = positive("duration", duration, "s")
+
+
+class Turn(eqx.Module):
+    """A coordinated turn of given rate and angle, with smooth rate ramps.
+
+    **Arguments:**
+
+    - `start`: time the rate starts to build up [s].
+    - `angle`: total heading change [deg]; positive turns to starboard
+        (clockwise seen from above, heading increasing).
+    - `rate`: plateau turn rate [deg/s], > 0.
+    - `ramp`: duration of the rate build-up and of the roll-out [s], > 0 (quintic
+        smoothstep: the centripetal acceleration is C^2 in time).
+
+    The rate profile is $r(t) = \\pm r_0 [S((t - t_0)/\\tau) - S((t - t_0 - D)/\\tau)]$,
+    $D = |\\mathrm{angle}|/r_0$, whose integral is exactly `angle`; the turn ends
+    at $t_0 + D + \\tau$.
+    """
+
+    start: Scalar
+    angle: Scalar
+    rate: Scalar
+    ramp: Scalar
+
+    def __init__(
+        self,
+        start: ScalarLike,
+        angle: ScalarLike,
+        rate: ScalarLike = 0.5,
+        ramp: ScalarLike = 20.0,
+    ):
+        self.start = finite("start", start, "s")
+        self.angle = finite("angle", angle, "deg")
+        self.rate = positive("rate", rate, "deg/s")
+        self.ramp = positive("ramp", ramp, "s")
+
+
+def _stack(items, cls, fields):
+    for item in items:
+        if not isinstance(item, cls):
+            raise ValueError(f"expected `{cls.__name__}` objects, got {item!r}.")
+    if not items:
+        return tuple(jnp.zeros((0,)) for _ in fields)
+    return tuple(jnp.stack([getattr(i, f) for i in items]) for f in fields)
+
+
+def _speed_profile(speed, starts, deltas, durations, t):
+    steps = _smoothstep((t - starts) / durations)
+    return speed + jnp.sum(deltas * steps)
+
+
+def _check_speeds(speed, starts, deltas):
+    """The speed after each change (in start order) must stay >= 0."""
+    if deltas.shape[0] == 0:
+        return deltas
+    order = jnp.argsort(starts)
+    after = speed + jnp.cumsum(deltas[order])
+    return check(
+        "speed_changes",
+        deltas,
+        jnp.all(after >= 0),
+        "such that the speed stays >= 0 m/s after every change",
+    )
+
+
+class Course(AbstractMotion):
+    """Sailing or flying on the surface of the rotating Earth from a start point,
+    on a course at a speed, with smooth speed changes and turns.
+
+    Without turns the track is a GREAT CIRCLE, exactly, for any speed profile.
+    With turns, the track is the development of the planar path
+    $\\int V(t)(\\sin\\chi, \\cos\\chi)\\,dt$ (heading $\\chi$, clockwise from North)
+    onto the sphere by the azimuthal-equidistant (exponential) map about the
+    start point: radial lines are great circles, so the first leg is exact, and
+    speeds and turn rates after a turn are exact to $O((d/R)^2)$ at distance d
+    (5e-6 for 36 km, one hour at 10 m/s). $|R| = R$ exactly in all cases. The
+    planar path is a Gauss-Legendre quadrature per profile interval (machine
+    precision) whose time derivative is supplied exactly, so $v$ and $\\dot v$ are
+    exact derivatives of $R(t)$.
+
+    **Arguments:**
+
+    - `lat`, `lon`: start point, geocentric latitude in [-90, 90] and longitude
+        [deg], at t = 0.
+    - `heading`: initial heading, clockwise from geographic North [deg].
+    - `speed`: initial speed over ground (Earth-relative) [m/s], >= 0.
+    - `speed_changes`: a tuple of `SpeedChange`.
+    - `turns`: a tuple of `Turn`.
+    - `earth`: the `Earth` (default: `Earth()`).
+
+    Through a pole the inertial kinematics stay regular; only the East/North
+    quantities (`psi`, `horizontal`) fail there, with a message.
+    """
+
+    lat_deg: Scalar
+    lon_deg: Scalar
+    heading_deg: Scalar
+    speed: Scalar
+    sc_start: Array
+    sc_delta: Array
+    sc_duration: Array
+    turn_start: Array
+    turn_angle: Array
+    turn_rate: Array
+    turn_ramp: Array
+    earth: Earth
+
+    def __init__(
+        self,
+        lat: ScalarLike,
+        lon: ScalarLike = 0.0,
+        heading: ScalarLike = 0.0,
+        speed: ScalarLike = 10.0,
+        speed_changes: tuple[SpeedChange, ...] = (),
+        turns: tuple[Turn, ...] = (),
+        earth: Earth | None = None,
+    ):
+        self.lat_deg = _latitude("lat", lat)
+        self.lon_deg = finite("lon", lon, "deg")
+        self.heading_deg = finite("heading", heading, "deg")
+        speed = finite("speed", speed, "m/s")
+        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
+        self.sc_start, delta, self.sc_duration = _stack(
+            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
+        )
+        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        self.turn_start, self.turn_angle, self.turn_rate, self.turn_ramp = _stack(
+            tuple(turns), Turn, ("start", "angle", "rate", "ramp")
+        )
+        self.earth = default_earth(earth)
+
+    # -- profiles ---------------------------------------------------------
+    def speed_at(self, t: ScalarLike) -> Scalar:
+        """Speed over ground $V(t)$ [m/s]."""
+        return _speed_profile(
+            self.speed, self.sc_start, self.sc_delta, self.sc_duration, t
+        )
+
+    def heading_at(self, t: ScalarLike) -> Scalar:
+        """Heading $\\chi(t)$ in the development plane, clockwise from North [rad]."""
+        rate = jnp.deg2rad(self.turn_rate)
+        tau = self.turn_ramp
+        dur = jnp.deg2rad(jnp.abs(self.turn_angle)) / rate
+        x = (t - self.turn_start) / tau
+        turned = (
+            jnp.sign(self.turn_angle)
+            * rate
+            * tau
+            * (_smoothstep_integral(x) - _smoothstep_integral(x - dur / tau))
+        )
+        return jnp.deg2rad(self.heading_deg) + jnp.sum(turned)
+
+    def _planar_velocity(self, t):
+        chi = self.heading_at(t)
+        return self.speed_at(t) * jnp.stack([jnp.sin(chi), jnp.cos(chi)])
+
+    def _breakpoints(self) -> Array:
+        dur = jnp.deg2rad(jnp.abs(self.turn_angle)) / jnp.deg2rad(self.turn_rate)
+        return jnp.concatenate(
+            [
+                self.sc_start,
+                self.sc_start + self.sc_duration,
+                self.turn_start,
+                self.turn_start + self.turn_ramp,
+                self.turn_start + dur,
+                self.turn_start + dur + self.turn_ramp,
+            ]
+        )
+
+    def _psi_breakpoints(self) -> Array:
+        return self._breakpoints()
+
+    def planar(self, t: ScalarLike) -> Array:
+        """Displacement (east, north) [m] in the development plane at the start."""
+        return _integral(
+            type(self)._planar_velocity,
+            type(self)._breakpoints,
+            self,
+            jnp.asarray(t, dtype=float),
+        )
+
+    def _frame0(self):
+        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        east, north = _east_north(lon, lat)
+        return geocentric_unit(lat, lon), east, north
+
+    def _n_fixed(self, t):
+        n0, e0, u0 = self._frame0()
+        p = self.planar(t)
+        return _exp_map(n0, p[0] * e0 + p[1] * u0, self.earth.R)
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        return self.earth.R * _rot_z(self.earth.Omega * t, self._n_fixed(t))
+
+    def n(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        return _rot_z(self.earth.Omega * t, self._n_fixed(t))
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        n0, e0, u0 = self._frame0()
+        p = self.planar(t)
+        chi = self.heading_at(t)
+        # The image of the planar heading under the map's differential.
+        _, f = jax.jvp(
+            lambda q: _exp_map(n0, q[0] * e0 + q[1] * u0, self.earth.R),
+            (p,),
+            (jnp.stack([jnp.sin(chi), jnp.cos(chi)]),),
+        )
+        return _rot_z(self.earth.Omega * t, f / jnp.linalg.norm(f))
+
+
+def great_circle(
+    lat: ScalarLike,
+    lon: ScalarLike = 0.0,
+    heading: ScalarLike = 0.0,
+    speed: ScalarLike = 10.0,
+    speed_changes: tuple[SpeedChange, ...] = (),
+    earth: Earth | None = None,
+) -> Course:
+    """A great-circle course (a `Course` without turns): exact for any speed
+    profile; see `Course` for the arguments."""
+    return Course(lat, lon, heading, speed, speed_changes, (), earth)
+
+
+def _merc(lat):
+    """Mercator ordinate $\\mathrm{atanh}(\\sin\\varphi)$ [-]."""
+    return jnp.arctanh(jnp.sin(lat))
+
+
+def _merc_divided(lat0, lat1):
+    """$(\\mathrm{merc}(\\varphi_1) - \\mathrm{merc}(\\varphi_0))/(\\varphi_1 - \\varphi_0)$,
+    smooth through $\\varphi_1 = \\varphi_0$ (an east-west rhumb line)."""
+    h = lat1 - lat0
+    small = jnp.abs(h) < 1e-3
+    hs = jnp.where(small, 1.0, h)
+    big = (_merc(lat1) - _merc(lat0)) / hs
+    m = 0.5 * (lat0 + lat1)
+    sec, tan = 1 / jnp.cos(m), jnp.tan(m)
+    # Midpoint expansion: merc' = sec, merc''' = sec (sec^2 + tan^2); next term
+    # ~ h^4/1920 * merc^(5) < 1e-15 relative for |h| < 1e-3 away from the pole.
+    series = sec + sec * (sec**2 + tan**2) * h**2 / 24
+    return jnp.where(small, series, big)
+
+
+class RhumbLine(AbstractMotion):
+    """Sailing on a constant heading (a rhumb line, loxodrome) on the rotating
+    Earth, with smooth speed changes. Closed form:
+    $\\varphi = \\varphi_0 + s\\cos\\chi/R$,
+    $\\lambda = \\lambda_0 + \\tan\\chi\\,[\\mathrm{merc}(\\varphi) - \\mathrm{merc}(\\varphi_0)]$
+    with the distance s(t) integrated exactly.
+
+    **Arguments:** as `Course`, without `turns`: `lat`, `lon` [deg], `heading`
+    [deg, clockwise from North], `speed` [m/s], `speed_changes`, `earth`.
+
+    A rhumb line spirals into a pole and cannot pass it: evaluating at or past
+    the time it reaches a pole fails with a message (never NaN).
+    """
+
+    lat_deg: Scalar
+    lon_deg: Scalar
+    heading_deg: Scalar
+    speed: Scalar
+    sc_start: Array
+    sc_delta: Array
+    sc_duration: Array
+    earth: Earth
+
+    def __init__(
+        self,
+        lat: ScalarLike,
+        lon: ScalarLike = 0.0,
+        heading: ScalarLike = 90.0,
+        speed: ScalarLike = 10.0,
+        speed_changes: tuple[SpeedChange, ...] = (),
+        earth: Earth | None = None,
+    ):
+        self.lat_deg = _latitude("lat", lat)
+        self.lon_deg = finite("lon", lon, "deg")
+        self.heading_deg = finite("heading", heading, "deg")
+        speed = finite("speed", speed, "m/s")
+        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
+        self.sc_start, delta, self.sc_duration = _stack(
+            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
+        )
+        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        self.earth = default_earth(earth)
+
+    def speed_at(self, t: ScalarLike) -> Scalar:
+        """Speed over ground $V(t)$ [m/s]."""
+        return _speed_profile(
+            self.speed, self.sc_start, self.sc_delta, self.sc_duration, t
+        )
+
+    def distance(self, t: ScalarLike) -> Scalar:
+        """Distance sailed since t = 0, $s(t) = \\int_0^t V$ [m] (closed form)."""
+        T = self.sc_duration
+        jump = _smoothstep_integral((t - self.sc_start) / T) - _smoothstep_integral(
+            -self.sc_start / T
+        )
+        return self.speed * t + jnp.sum(self.sc_delta * T * jump)
+
+    def _latlon_fixed(self, t):
+        chi = jnp.deg2rad(self.heading_deg)
+        lat0, lon0 = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        sigma = self.distance(t) / self.earth.R
+        lat = lat0 + sigma * jnp.cos(chi)
+        reached = jnp.abs(lat) >= jnp.pi / 2 - 1e-9
+        lat_safe = jnp.where(reached, lat0, lat)
+        lon = lon0 + sigma * jnp.sin(chi) * _merc_divided(lat0, lat_safe)
+        lat = eqx.error_if(
+            lat,
+            reached,
+            "RhumbLine: the constant-heading course has reached a pole; a rhumb "
+            "line spirals into the pole and cannot pass it. Use `Course` (a great "
+            "circle) to cross a pole.",
+        )
+        return lat, lon
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        lat, lon = self._latlon_fixed(t)
+        return self.earth.R * geocentric_unit(lat, lon + self.earth.Omega * t)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        lat, lon = self._latlon_fixed(t)
+        east, north = _east_north(lon + self.earth.Omega * t, lat)
+        chi = jnp.deg2rad(self.heading_deg)
+        return jnp.sin(chi) * east + jnp.cos(chi) * north
+
+    def _psi_breakpoints(self) -> Array:
+        return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])
+
+
+__all__ = [
+    "AbstractMotion",
+    "AtRest",
+    "Course",
+    "HorizontalKinematics",
+    "RhumbLine",
+    "SpeedChange",
+    "Turn",
+    "geocentric_unit",
+    "great_circle",
+]
