@@ -136,11 +136,12 @@ def _Q(x):
 # ---------------------------------------------------------------------------
 
 
-def _require(value, ok, msg: str, shown):
+def _require(value, ok, msg: str, shown=None, label: str = "got"):
     """`check` with a message of its own: `ValueError` now, or a run-time error."""
     if is_concrete(value, ok, shown):
         if not bool(ok):
-            raise ValueError(f"{msg}; got {float(shown)}.")
+            got = "" if shown is None else f"; {label} {float(shown)}"
+            raise ValueError(f"{msg}{got}.")
         return value
     return eqx.error_if(value, jnp.logical_not(ok), msg + " (checked under jit).")
 
@@ -213,6 +214,7 @@ class FreeFall(eqx.Module):
             "`cos_alpha`, `cos_beta`, `cos_gamma` must have unit norm, "
             "cos_alpha^2 + cos_beta^2 + cos_gamma^2 = 1 (to 1e-6)",
             norm2,
+            "got a squared norm of",
         )
         h = _require(
             h,
@@ -483,7 +485,9 @@ def residual_eq3(ff: FreeFall, trajectory, t: Scalar) -> Vector3:
 # Landing time: Newton on stop-gradient'ed values, then one implicit step
 # ---------------------------------------------------------------------------
 
-_NEWTON_ITERS = 40
+_NEWTON_ITERS = 12  # from the parabola: 2-3 suffice for any real fall
+_GRID = 128  # scan for an earlier crossing
+_BRACKET_ITERS = 60  # safeguarded Newton: bisection alone would converge in 60
 
 
 def _length_scale(ff: FreeFall, t) -> Scalar:
@@ -494,19 +498,49 @@ def _landing_core(ff: FreeFall, model: str):
     ffc = jax.lax.stop_gradient(ff)
     zeta = lambda f, t: f.position(t, model)[..., 2]
     zc = lambda t: zeta(ffc, t)
-    t0 = ffc.parabola_time()
+    zdz = lambda t: jax.jvp(zc, (t,), (jnp.ones_like(t),))
 
+    # 1. Newton from the parabola's flight time: the landing for any real fall.
     def newton(_, t):
-        z, dz = jax.jvp(zc, (t,), (jnp.ones_like(t),))
+        z, dz = zdz(t)
         # A landing is a downward crossing; before the apex (dz >= 0) push on.
         step = jnp.where(dz < 0, -z / jnp.where(dz < 0, dz, -1.0), t)
         t_new = jnp.clip(t + step, t / 2, 2 * t)
         return jnp.where(jnp.isfinite(t_new), t_new, t)
 
-    t = jax.lax.fori_loop(0, _NEWTON_ITERS, newton, t0)
-    z, dz = jax.jvp(zc, (t,), (jnp.ones_like(t),))
+    t_n = jax.lax.fori_loop(0, _NEWTON_ITERS, newton, ffc.parabola_time())
+    z_n, _ = zdz(t_n)
+    newton_ok = (
+        jnp.isfinite(t_n)
+        & (t_n > 0)
+        & (t_n <= ffc.horizon)
+        & (jnp.abs(z_n) <= 1e-10 * _length_scale(ffc, t_n))
+    )
+    # 2. Long flights (omega t ~ 1) may come down before that root: scan (0, t_hi]
+    # for the first downward crossing, and polish it by Newton kept inside the
+    # bracket (bisection where Newton leaves it).
+    t_hi = jnp.where(newton_ok, t_n * (1 + 1e-6), ffc.horizon)
+    grid = t_hi * jnp.arange(1, _GRID + 1) / _GRID
+    below = zc(grid) <= 0
+    k = jnp.argmax(below)
+    found = jnp.any(below)
+    b = grid[k]
+    a = jnp.where(k > 0, grid[jnp.maximum(k - 1, 0)], 0.0)
+
+    def polish(_, abt):
+        a, b, t = abt
+        z, dz = zdz(t)
+        a, b = jnp.where(z > 0, t, a), jnp.where(z > 0, b, t)
+        t_new = t - z / jnp.where(dz != 0, dz, 1.0)
+        inside = (t_new > a) & (t_new < b) & (dz != 0)
+        return a, b, jnp.where(inside, t_new, (a + b) / 2)
+
+    t0 = jnp.where(newton_ok & (t_n > a) & (t_n < b), t_n, (a + b) / 2)
+    _, _, t = jax.lax.fori_loop(0, _BRACKET_ITERS, polish, (a, b, t0))
+    z, dz = zdz(t)
     ok = (
-        jnp.isfinite(t)
+        found
+        & jnp.isfinite(t)
         & (t > 0)
         & (t <= ffc.horizon)
         & (dz < 0)
@@ -527,9 +561,9 @@ def landing_time(ff: FreeFall, model: Model = "exact") -> Scalar:
 
     Newton's method from the parabola's flight time (fixed iterations, no
     gradient), then one implicit step, so `grad` gives the exact implicit
-    derivative without differentiating the iteration. The root found is the
-    downward crossing nearest the parabola's landing, which is the first one
-    while rotation changes the flight by a modest fraction ($\\omega t \\lesssim 1$).
+    derivative without differentiating the iteration. For long flights a scan of
+    128 points before that root looks for an earlier downward crossing (which it
+    finds unless the body dips below ground and back between two of them).
 
     Raises `ValueError` (or, under `jit`, a run-time error) naming `horizon` if
     the body does not come down within `ff.horizon` seconds.
@@ -537,12 +571,15 @@ def landing_time(ff: FreeFall, model: Model = "exact") -> Scalar:
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
     t, ok = _landing_core_jit(ff, model)
-    return check(
-        "horizon",
+    within = f" = {float(ff.horizon)} s" if is_concrete(ff.horizon) else " seconds"
+    return _require(
         t,
         ok,
-        "longer than the flight: the body does not come down to the ground "
-        f"(zeta = 0, model {model!r}) within `horizon` seconds; got t_land",
+        "`horizon` must be longer than the flight: the body does not come down to "
+        f"the ground (zeta = 0, model {model!r}) within `horizon`{within} (raise "
+        "`horizon`, or lower `v0`)",
+        t if is_concrete(t) and bool(jnp.isfinite(t)) else None,
+        "the landing-time estimate [s] is",
     )
 
 
@@ -682,13 +719,16 @@ def _full(ff, t, Y, S):
     return ff.parabola(t) + y[..., :3], vpar + y[..., 3:], y[..., :3]
 
 
+_DOPRI8 = diffrax.Dopri8()
+
+
 @eqx.filter_jit
 def solve_freefall(
     ff: FreeFall,
     ts: Float[Array, " n"] | None = None,
     *,
     stop_at_landing: bool = True,
-    solver: diffrax.AbstractSolver = diffrax.Dopri8(),
+    solver: diffrax.AbstractSolver = _DOPRI8,
     rtol: float = 1e-13,
     atol: float = 1e-13,
     max_steps: int = 16384,
@@ -732,7 +772,11 @@ def solve_freefall(
     else:
         t1 = ts_[-1]
         event = None
-    saveat = diffrax.SaveAt(ts=ts_, t1=True)
+    # Two sub-saves: diffrax drops the `ts` after an event, so `t1` must not
+    # share their buffer.
+    saveat = diffrax.SaveAt(
+        subs=[diffrax.SubSaveAt(ts=ts_), diffrax.SubSaveAt(t1=True)]
+    )
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(_vector_field),
         solver,
@@ -747,14 +791,13 @@ def solve_freefall(
         max_steps=max_steps,
         throw=throw,
     )
-    n = ts_.shape[0]
-    ts_out = sol.ts[:n]
+    (ts_out, t_end), (ys_out, y_end) = sol.ts, sol.ys
     finite_t = jnp.where(jnp.isfinite(ts_out), ts_out, 0.0)
-    pos, vel, dev = _full(ff, finite_t, sol.ys[:n], S)
+    pos, vel, dev = _full(ff, finite_t, ys_out, S)
     keep = jnp.isfinite(ts_out)[:, None]
     pos, vel, dev = (jnp.where(keep, x, jnp.inf) for x in (pos, vel, dev))
-    t_end = sol.ts[n]
-    end_pos, end_vel, _ = _full(ff, t_end, sol.ys[n], S)
+    t_end = t_end[0]
+    end_pos, end_vel, _ = _full(ff, t_end, y_end[0], S)
     return FreeFallSolution(
         ts=ts_out,
         position=pos,
