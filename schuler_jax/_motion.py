@@ -34,7 +34,7 @@ import numpy as np
 
 from ._custom_types import Array, Scalar, ScalarLike, Vector3
 from ._earth import Earth, default_earth
-from ._validate import as_scalar, check, finite, positive
+from ._validate import as_float, as_scalar, check, finite, positive
 
 # Gauss-Legendre nodes for the per-interval quadratures (psi, and the planar
 # development of a manoeuvring course). The integrands are analytic on each
@@ -748,10 +748,425 @@ class RhumbLine(AbstractMotion):
         return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])
 
 
+# --------------------------------------------------------------------------
+# Short-period motion of A relative to the carrier
+# --------------------------------------------------------------------------
+
+
+def _multisine_arrays(amplitude, period, phase, amp_name, unit):
+    amplitude = jnp.atleast_1d(as_float(amp_name, amplitude))
+    period = jnp.atleast_1d(as_float("period", period))
+    phase = jnp.broadcast_to(jnp.atleast_1d(as_float("phase", phase)), period.shape)
+    if amplitude.shape != period.shape:
+        raise ValueError(
+            f"`{amp_name}` and `period` must have the same shape (one entry per "
+            f"sine); got {amplitude.shape} and {period.shape}."
+        )
+    amplitude = check(
+        amp_name,
+        amplitude,
+        jnp.all(jnp.isfinite(amplitude) & (amplitude >= 0)),
+        f">= 0 {unit}",
+    )
+    period = check(
+        "period", period, jnp.all(jnp.isfinite(period) & (period > 0)), "> 0 s"
+    )
+    phase = check("phase", phase, jnp.all(jnp.isfinite(phase)), "real [rad]")
+    return amplitude, period, phase
+
+
+def _sines(amplitude, period, phase, t):
+    return jnp.sum(amplitude * jnp.sin(2 * jnp.pi * t / period + phase))
+
+
+class AbstractPerturbation(eqx.Module):
+    """Short-period motion of A relative to its carrier, superposed in `Composite`.
+
+    `offset(t)` is the displacement of A [m] in the carrier's body axes
+    (forward, left, up) when `frame == "body"`, or in geographic axes
+    (east, north, up) when `frame == "geographic"`. Offsets add (valid for the
+    small angles of ship motion).
+    """
+
+    frame = "body"
+
+    @abc.abstractmethod
+    def offset(self, t: ScalarLike) -> Vector3:
+        """Displacement of A [m] in the perturbation's `frame`."""
+
+
+class Roll(AbstractPerturbation):
+    """Roll of the carrier about its forward axis, seen at a lever arm.
+
+    $\theta(t) = \\sum_k \theta_k \\sin(2\\pi t/T_k + \\phi_k)$ (multi-sine with
+    arrays); A at body position `lever` from the roll centre moves by
+    $R_x(\theta)\\,l - l$ (exact rotation, not linearised).
+
+    **Arguments:**
+
+    - `amplitude`: roll amplitude(s) [deg], >= 0.
+    - `period`: period(s) [s], > 0 (ship roll: 5-20 s).
+    - `phase`: phase(s) [rad].
+    - `lever`: (forward, left, up) position of A relative to the roll centre [m].
+    """
+
+    amplitude: Array
+    period: Array
+    phase: Array
+    lever: Vector3
+
+    def __init__(self, amplitude, period, phase=0.0, lever=(0.0, 0.0, 10.0)):
+        self.amplitude, self.period, self.phase = _multisine_arrays(
+            amplitude, period, phase, "amplitude", "deg"
+        )
+        lever = as_float("lever", lever)
+        if lever.shape != (3,):
+            raise ValueError(f"`lever` must have shape (3,), got {lever.shape}.")
+        self.lever = check("lever", lever, jnp.all(jnp.isfinite(lever)), "real [m]")
+
+    def angle(self, t: ScalarLike) -> Scalar:
+        """Roll angle [rad], positive to port-up (right-handed about forward)."""
+        return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
+
+    def offset(self, t):
+        th = self.angle(t)
+        c, s = jnp.cos(th), jnp.sin(th)
+        f, left, u = self.lever[0], self.lever[1], self.lever[2]
+        return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
+
+
+class Pitch(Roll):
+    """Pitch of the carrier about its left (athwartship) axis, seen at a lever
+    arm: as `Roll`, rotating about the left axis (positive: bow down,
+    right-handed). Arguments as `Roll`; `lever` default 20 m forward."""
+
+    def __init__(self, amplitude, period, phase=0.0, lever=(20.0, 0.0, 0.0)):
+        super().__init__(amplitude, period, phase, lever)
+
+    def offset(self, t):
+        th = self.angle(t)
+        c, s = jnp.cos(th), jnp.sin(th)
+        f, left, u = self.lever[0], self.lever[1], self.lever[2]
+        return jnp.stack([f * (c - 1) + u * s, 0.0 * left, -f * s + u * (c - 1)])
+
+
+class Heave(AbstractPerturbation):
+    """Vertical oscillation of A: $h(t) = \\sum_k h_k\\sin(2\\pi t/T_k + \\phi_k)$
+    along the radial (|R| varies, so the model sees $\\dot v \\cdot n \ne 0$).
+
+    **Arguments:** `amplitude` [m] >= 0, `period` [s] > 0, `phase` [rad]
+    (scalars or equal-length arrays).
+    """
+
+    amplitude: Array
+    period: Array
+    phase: Array
+
+    def __init__(self, amplitude, period, phase=0.0):
+        self.amplitude, self.period, self.phase = _multisine_arrays(
+            amplitude, period, phase, "amplitude", "m"
+        )
+
+    def offset(self, t):
+        h = _sines(self.amplitude, self.period, self.phase, t)
+        return jnp.stack([0.0 * h, 0.0 * h, h])
+
+
+class Vibration(AbstractPerturbation):
+    r"""Machinery vibration of A: $\sum_k a_k \sin(2\pi f_k t + \phi_k)$ with
+    a displacement amplitude vector $a_k$ in body axes.
+
+    **Arguments:**
+
+    - `amplitude`: (k, 3) displacement amplitudes (forward, left, up) [m].
+    - `frequency`: (k,) frequencies [Hz], > 0.
+    - `phase`: (k,) phases [rad].
+    """
+
+    amplitude: Array
+    frequency: Array
+    phase: Array
+
+    def __init__(self, amplitude, frequency, phase=0.0):
+        amplitude = jnp.atleast_2d(as_float("amplitude", amplitude))
+        frequency = jnp.atleast_1d(as_float("frequency", frequency))
+        if amplitude.shape != frequency.shape + (3,):
+            raise ValueError(
+                "`amplitude` must have shape (k, 3) for k = len(frequency); got "
+                f"{amplitude.shape} and {frequency.shape}."
+            )
+        self.amplitude = check(
+            "amplitude", amplitude, jnp.all(jnp.isfinite(amplitude)), "real [m]"
+        )
+        self.frequency = check(
+            "frequency",
+            frequency,
+            jnp.all(jnp.isfinite(frequency) & (frequency > 0)),
+            "> 0 Hz",
+        )
+        phase = jnp.broadcast_to(
+            jnp.atleast_1d(as_float("phase", phase)), frequency.shape
+        )
+        self.phase = check("phase", phase, jnp.all(jnp.isfinite(phase)), "real [rad]")
+
+    def offset(self, t):
+        s = jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
+        return jnp.sum(self.amplitude * s[:, None], axis=0)
+
+
+class GeographicDisturbance(AbstractPerturbation):
+    r"""A realised horizontal disturbance (e.g. `realise_lines(spectrum, key)`)
+    as Earth-relative displacement of A in East/North: the displacement is the
+    exact double integral of the multi-sine acceleration, $x = -\sum c_k
+    e^{iW_kt}/W_k^2$ (East + i North).
+
+    **Arguments:**
+
+    - `multisine`: a `MultiSine` (complex acceleration [m/s^2], East + i North).
+    """
+
+    frame = "geographic"
+    multisine: eqx.Module
+
+    def offset(self, t):
+        x = self.multisine.displacement(t)
+        return jnp.stack([jnp.real(x), jnp.imag(x), jnp.zeros(())])
+
+
+class Composite(AbstractMotion):
+    """A carrier with short-period motions of A superposed: roll, pitch, heave,
+    vibration, realised disturbances.
+
+    The offsets are summed; the horizontal part is carried onto the sphere
+    along a great circle from the carrier's point (exponential map) and the
+    vertical part changes the radius, so without vertical offsets |R| stays
+    the carrier's. Velocity and acceleration are exact derivatives.
+
+    `psi` is the carrier's plus a closed-form first-order correction for the
+    longitude offset, $-[\\delta\\lambda\\sin\varphi]_0^t$; what it leaves is
+    bounded by $\\Omega |\\delta|/R$ times the offset's period (~1e-11 rad for a
+    10 m lever arm and 10 s roll) plus $O(|\\delta|^2/R^2)$.
+
+    **Arguments:**
+
+    - `carrier`: the motion of the carrier (any `AbstractMotion`).
+    - `perturbations`: a tuple of `AbstractPerturbation`.
+    """
+
+    carrier: AbstractMotion
+    perturbations: tuple
+
+    def __init__(self, carrier: AbstractMotion, perturbations=()):
+        if not isinstance(carrier, AbstractMotion):
+            raise ValueError(f"`carrier` must be an AbstractMotion, got {carrier!r}.")
+        perturbations = tuple(perturbations)
+        for p in perturbations:
+            if not isinstance(p, AbstractPerturbation):
+                raise ValueError(f"`perturbations` must hold perturbations, got {p!r}.")
+        self.carrier = carrier
+        self.perturbations = perturbations
+
+    @property
+    def earth(self) -> Earth:
+        return self.carrier.earth
+
+    def _offsets(self, t):
+        body = jnp.zeros(3)
+        geo = jnp.zeros(3)
+        for p in self.perturbations:
+            if p.frame == "geographic":
+                geo = geo + p.offset(t)
+            else:
+                body = body + p.offset(t)
+        return body, geo
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        c = self.carrier.position(t)
+        r = jnp.linalg.norm(c)
+        nc = c / r
+        fwd = self.carrier.forward(t)
+        left = jnp.cross(nc, fwd)
+        lat, lon_in = _latlon(c)
+        east, north = _east_north(lon_in, lat)
+        body, geo = self._offsets(t)
+        tangent = body[0] * fwd + body[1] * left + geo[0] * east + geo[1] * north
+        return (r + body[2] + geo[2]) * _exp_map(nc, tangent, r)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        return self.carrier.forward(t)
+
+    def _dlon_sinlat(self, t):
+        lat_c, lon_c = _latlon(self.carrier.position(t))
+        _, lon_a = _latlon(self.position(t))
+        return _wrap(lon_a - lon_c) * jnp.sin(lat_c)
+
+    def psi(self, t: ScalarLike) -> Scalar:
+        t = as_scalar("t", t)
+        return (
+            self.carrier.psi(t)
+            - self._dlon_sinlat(t)
+            + self._dlon_sinlat(jnp.zeros_like(t))
+        )
+
+
+def ship_scenario(
+    lat: ScalarLike = 45.0,
+    lon: ScalarLike = 0.0,
+    heading: ScalarLike = 0.0,
+    speed: ScalarLike = 10.0,
+    speed_change: ScalarLike = 5.0,
+    speed_change_start: ScalarLike = 600.0,
+    speed_change_duration: ScalarLike = 120.0,
+    turn: ScalarLike = 90.0,
+    turn_start: ScalarLike = 1800.0,
+    turn_rate: ScalarLike = 0.5,
+    turn_ramp: ScalarLike = 30.0,
+    roll_period: ScalarLike = 10.0,
+    roll_amplitude: ScalarLike = 5.0,
+    roll_lever: tuple = (0.0, 0.0, 10.0),
+    earth: Earth | None = None,
+) -> Composite:
+    """The one-hour ship scenario used by the later models and benchmarks.
+
+    A ship at `lat` [deg N] heading `heading` [deg] at `speed` [m/s] on a great
+    circle speeds up by `speed_change` [m/s] from `speed_change_start` [s] over
+    `speed_change_duration` [s], turns by `turn` [deg] from `turn_start` [s] at
+    `turn_rate` [deg/s] with `turn_ramp` [s] ramps, and rolls with
+    `roll_amplitude` [deg] and `roll_period` [s], seen at `roll_lever` [m]
+    (forward, left, up) from the roll centre. All accelerations are C^1 in
+    time (quintic smoothsteps); everything happens within the first hour.
+
+    **Returns:** a `Composite` of a `Course` and a `Roll`.
+    """
+    course = Course(
+        lat,
+        lon,
+        heading,
+        speed,
+        (SpeedChange(speed_change_start, speed_change, speed_change_duration),),
+        (Turn(turn_start, turn, turn_rate, turn_ramp),),
+        earth,
+    )
+    return Composite(course, (Roll(roll_amplitude, roll_period, 0.0, roll_lever),))
+
+
+# --------------------------------------------------------------------------
+# Recorded trajectories
+# --------------------------------------------------------------------------
+
+
+def _natural_spline_m(x, y):
+    """Second derivatives at the knots of the natural cubic spline through
+    (x, y); y has shape (K, m)."""
+    h = jnp.diff(x)
+    rhs = 6 * (
+        jnp.diff(y[1:], axis=0) / h[1:, None] - jnp.diff(y[:-1], axis=0) / h[:-1, None]
+    )
+    d = 2 * (h[:-1] + h[1:])
+    dl = jnp.concatenate([jnp.zeros(1), h[1:-1]])
+    du = jnp.concatenate([h[1:-1], jnp.zeros(1)])
+    m = jax.lax.linalg.tridiagonal_solve(dl, d, du, rhs)
+    zero = jnp.zeros((1, y.shape[1]))
+    return jnp.concatenate([zero, m, zero])
+
+
+def _spline_eval(x, y, m, t):
+    i = jnp.clip(jnp.searchsorted(x, t, side="right") - 1, 0, x.shape[0] - 2)
+    h = x[i + 1] - x[i]
+    a = (x[i + 1] - t) / h
+    b = (t - x[i]) / h
+    return (
+        a * y[i] + b * y[i + 1] + ((a**3 - a) * m[i] + (b**3 - b) * m[i + 1]) * h**2 / 6
+    )
+
+
+class RecordedTrack(AbstractMotion):
+    """A recorded trajectory replayed: samples of latitude, longitude and height
+    interpolated by a natural cubic spline (C^2, so the acceleration is
+    continuous and piecewise linear between samples).
+
+    **Arguments:**
+
+    - `times`: strictly increasing sample times [s] (at least 3).
+    - `lat`: geocentric latitude samples in [-90, 90] [deg].
+    - `lon`: geographic longitude samples [deg] (unwrapped internally).
+    - `height`: height above the sphere [m] (default 0: surface motion).
+    - `earth`: the `Earth`.
+
+    Outside [times[0], times[-1]] the end cubics extrapolate.
+    """
+
+    times: Array
+    samples: Array
+    earth: Earth
+
+    def __init__(self, times, lat, lon, height=None, earth: Earth | None = None):
+        times = as_float("times", times)
+        if times.ndim != 1 or times.shape[0] < 3:
+            raise ValueError(
+                f"`times` must be 1-d with >= 3 samples, got {times.shape}."
+            )
+        lat = as_float("lat", lat)
+        lon = as_float("lon", lon)
+        height = jnp.zeros_like(times) if height is None else as_float("height", height)
+        for name, arr in (("lat", lat), ("lon", lon), ("height", height)):
+            if arr.shape != times.shape:
+                raise ValueError(
+                    f"`{name}` must have the shape of `times` {times.shape}, got {arr.shape}."
+                )
+        times = check("times", times, jnp.all(jnp.isfinite(times)), "real [s]")
+        self.times = check(
+            "times", times, jnp.all(jnp.diff(times) > 0), "strictly increasing"
+        )
+        lat = check("lat", lat, jnp.all(jnp.isfinite(lat)), "real (no NaN)")
+        lat = check("lat", lat, jnp.all(jnp.abs(lat) <= 90), "in [-90, 90] deg")
+        lon = check("lon", lon, jnp.all(jnp.isfinite(lon)), "real (no NaN) [deg]")
+        height = check("height", height, jnp.all(jnp.isfinite(height)), "real [m]")
+        lon = jnp.unwrap(lon, period=360.0)
+        self.samples = jnp.stack([jnp.deg2rad(lat), jnp.deg2rad(lon), height], axis=1)
+        self.earth = default_earth(earth)
+
+    def _fixed(self, t):
+        m = _natural_spline_m(self.times, self.samples)
+        return _spline_eval(self.times, self.samples, m, t)
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        lat, lon, h = self._fixed(t)
+        return (self.earth.R + h) * geocentric_unit(lat, lon + self.earth.Omega * t)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        # Along the Earth-relative track; North when (nearly) at rest.
+        t = jnp.asarray(t, dtype=float)
+        (lat, lon, _), (dlat, dlon, _) = jax.jvp(self._fixed, (t,), (jnp.ones_like(t),))
+        east, north = _east_north(lon + self.earth.Omega * t, lat)
+        ve, vn = dlon * jnp.cos(lat), dlat
+        sp2 = ve**2 + vn**2
+        moving = sp2 > 1e-30
+        sp = jnp.sqrt(jnp.where(moving, sp2, 1.0))
+        return (
+            jnp.where(moving, ve / sp, 0.0) * east
+            + jnp.where(moving, vn / sp, 1.0) * north
+        )
+
+    def _psi_breakpoints(self) -> Array:
+        return self.times
+
+
 __all__ = [
     "AbstractMotion",
+    "AbstractPerturbation",
     "AtRest",
+    "Composite",
     "Course",
+    "GeographicDisturbance",
+    "Heave",
+    "Pitch",
+    "RecordedTrack",
+    "Roll",
+    "Vibration",
+    "ship_scenario",
     "HorizontalKinematics",
     "RhumbLine",
     "SpeedChange",

@@ -436,7 +436,7 @@ def realise_lines(
     """
     Ws, cs = [], []
     keys = jax.random.split(key, len(spectrum.bands))
-    for k, band in zip(keys, spectrum.bands.values()):
+    for k, band in zip(keys, spectrum.bands.values(), strict=True):
         edges = band._log_panels()
         lnw = jnp.linspace(edges[0], edges[-1], n_lines + 1)
         w_edges = jnp.exp(lnw)
