@@ -22,6 +22,33 @@ from ._closed_forms import (
 from ._design import GyroPendulum as GyroPendulum
 from ._earth import Earth as Earth
 from ._motion import AbstractMotion as AbstractMotion, AtRest as AtRest
+from ._motion import AbstractPerturbation as AbstractPerturbation
+from ._motion import Composite as Composite
+from ._motion import Course as Course
+from ._motion import GeographicDisturbance as GeographicDisturbance
+from ._motion import Heave as Heave
+from ._motion import HorizontalKinematics as HorizontalKinematics
+from ._motion import Pitch as Pitch
+from ._motion import RecordedTrack as RecordedTrack
+from ._motion import RhumbLine as RhumbLine
+from ._motion import Roll as Roll
+from ._motion import SpeedChange as SpeedChange
+from ._motion import Turn as Turn
+from ._motion import Vibration as Vibration
+from ._motion import great_circle as great_circle
+from ._motion import ship_scenario as ship_scenario
+from ._spectrum import AbstractBand as AbstractBand
+from ._spectrum import AbstractSpectrum as AbstractSpectrum
+from ._spectrum import LogNormalBand as LogNormalBand
+from ._spectrum import MixedSpectrum as MixedSpectrum
+from ._spectrum import MultiSine as MultiSine
+from ._spectrum import TabulatedBand as TabulatedBand
+from ._spectrum import WaveBand as WaveBand
+from ._spectrum import band_integral as band_integral
+from ._spectrum import default_ship_spectrum as default_ship_spectrum
+from ._spectrum import frequency_grid as frequency_grid
+from ._spectrum import realise as realise
+from ._spectrum import realise_lines as realise_lines
 from ._x64 import Float64RequiredError as Float64RequiredError, ensure_x64 as ensure_x64
 
 __version__ = importlib.metadata.version("schuler-jax")
