@@ -458,19 +458,30 @@ def eta_as_printed(ff: FreeFall, t: Float[Array, "*t"]) -> Float[Array, "*t"]:
     )
 
 
-def residual_eq3(ff: FreeFall, trajectory, t: Scalar) -> Vector3:
+def printed_trajectory(ff: FreeFall, t: Scalar) -> Vector3:
+    """(xi, eta, zeta) [m] of eq. (20) as printed: the correct xi and zeta lines
+    with the wrong printed eta line (`eta_as_printed`). For tests only.
+    """
+    return ff.position(t).at[1].set(eta_as_printed(ff, t))
+
+
+def residual_eq3(ff: FreeFall, t: ScalarLike, trajectory=None) -> Vector3:
     """Residual of the equations of motion (3) [m/s^2] of a trajectory at time `t`.
 
-    `trajectory(t) -> (xi, eta, zeta)` [m] is differentiated twice by AD; the
-    result is its acceleration minus the right-hand side of Bucerius's eq. (3)
-    (constant centrifugal terms absorbed into $\\bar g$), zero for a solution.
+    `trajectory(ff, t) -> (xi, eta, zeta)` [m] (default: the exact solution,
+    `FreeFall.position`) is differentiated twice by AD; the result is its
+    acceleration minus the right-hand side of Bucerius's eq. (3) (constant
+    centrifugal terms absorbed into $\\bar g$), zero for a solution.
     """
+    if trajectory is None:
+        trajectory = lambda f, t: f.position(t)
+    traj = lambda t: trajectory(ff, t)
     s, c = ff._trig()
     w, g = ff.omega, ff.g
     t = jnp.asarray(t, dtype=jnp.float64)
-    r = trajectory(t)
-    v = jax.jacfwd(trajectory)(t)
-    a = jax.jacfwd(jax.jacfwd(trajectory))(t)
+    r = traj(t)
+    v = jax.jacfwd(traj)(t)
+    a = jax.jacfwd(jax.jacfwd(traj))(t)
     rhs = jnp.stack(
         [
             w**2 * s**2 * r[0] + w**2 * s * c * r[2] + 2 * w * s * v[1],
@@ -485,9 +496,8 @@ def residual_eq3(ff: FreeFall, trajectory, t: Scalar) -> Vector3:
 # Landing time: Newton on stop-gradient'ed values, then one implicit step
 # ---------------------------------------------------------------------------
 
-_NEWTON_ITERS = 12  # from the parabola: 2-3 suffice for any real fall
-_GRID = 128  # scan for an earlier crossing
-_BRACKET_ITERS = 60  # safeguarded Newton: bisection alone would converge in 60
+_GRID = 256  # log-spaced scan for the first downward crossing
+_POLISH_ITERS = 48  # Newton kept in the bracket; bisection alone: 2^-48
 
 
 def _length_scale(ff: FreeFall, t) -> Scalar:
@@ -496,37 +506,25 @@ def _length_scale(ff: FreeFall, t) -> Scalar:
 
 def _landing_core(ff: FreeFall, model: str):
     ffc = jax.lax.stop_gradient(ff)
-    zeta = lambda f, t: f.position(t, model)[..., 2]
-    zc = lambda t: zeta(ffc, t)
-    zdz = lambda t: jax.jvp(zc, (t,), (jnp.ones_like(t),))
+    pos_c = lambda t: ffc.position(t, model)
+    zdz = lambda t: jax.jvp(lambda s: pos_c(s)[2], (t,), (jnp.ones_like(t),))
 
-    # 1. Newton from the parabola's flight time: the landing for any real fall.
-    def newton(_, t):
-        z, dz = zdz(t)
-        # A landing is a downward crossing; before the apex (dz >= 0) push on.
-        step = jnp.where(dz < 0, -z / jnp.where(dz < 0, dz, -1.0), t)
-        t_new = jnp.clip(t + step, t / 2, 2 * t)
-        return jnp.where(jnp.isfinite(t_new), t_new, t)
-
-    t_n = jax.lax.fori_loop(0, _NEWTON_ITERS, newton, ffc.parabola_time())
-    z_n, _ = zdz(t_n)
-    newton_ok = (
-        jnp.isfinite(t_n)
-        & (t_n > 0)
-        & (t_n <= ffc.horizon)
-        & (jnp.abs(z_n) <= 1e-10 * _length_scale(ffc, t_n))
-    )
-    # 2. Long flights (omega t ~ 1) may come down before that root: scan (0, t_hi]
-    # for the first downward crossing, and polish it by Newton kept inside the
-    # bracket (bisection where Newton leaves it).
-    t_hi = jnp.where(newton_ok, t_n * (1 + 1e-6), ffc.horizon)
-    grid = t_hi * jnp.arange(1, _GRID + 1) / _GRID
-    below = zc(grid) <= 0
-    k = jnp.argmax(below)
+    # 1. The first downward crossing of zeta = 0 on a log-spaced grid from
+    # 1e-3 of the parabola's flight time to the horizon (spacing 7 % for a 100 m
+    # fall and a one-day horizon: only a dip below ground and back up within
+    # one spacing could hide an earlier landing).
+    t_p = ffc.parabola_time()
+    t_lo = 1e-3 * jnp.minimum(t_p, ffc.horizon)
+    u = jnp.linspace(0.0, 1.0, _GRID)
+    grid = t_lo * (ffc.horizon / t_lo) ** u
+    below = pos_c(grid)[:, 2] <= 0
     found = jnp.any(below)
+    k = jnp.argmax(below)
     b = grid[k]
     a = jnp.where(k > 0, grid[jnp.maximum(k - 1, 0)], 0.0)
 
+    # 2. Newton inside the bracket (bisection where Newton would leave it),
+    # from the parabola's landing if it lies inside, on stop_gradient'ed values.
     def polish(_, abt):
         a, b, t = abt
         z, dz = zdz(t)
@@ -535,22 +533,24 @@ def _landing_core(ff: FreeFall, model: str):
         inside = (t_new > a) & (t_new < b) & (dz != 0)
         return a, b, jnp.where(inside, t_new, (a + b) / 2)
 
-    t0 = jnp.where(newton_ok & (t_n > a) & (t_n < b), t_n, (a + b) / 2)
-    _, _, t = jax.lax.fori_loop(0, _BRACKET_ITERS, polish, (a, b, t0))
-    z, dz = zdz(t)
+    t0 = jnp.where((t_p > a) & (t_p < b), t_p, (a + b) / 2)
+    _, _, t = jax.lax.fori_loop(0, _POLISH_ITERS, polish, (a, b, t0))
+    p, v = jax.jvp(pos_c, (t,), (jnp.ones_like(t),))
     ok = (
         found
         & jnp.isfinite(t)
         & (t > 0)
         & (t <= ffc.horizon)
-        & (dz < 0)
-        & (jnp.abs(z) <= 1e-10 * _length_scale(ffc, t))
+        & (v[2] < 0)
+        & (jnp.abs(p[2]) <= 1e-10 * _length_scale(ffc, t))
     )
     # One implicit-function step: its value is t (zeta(t) = 0 to round-off), its
     # derivative -d(zeta)/d(params) / zeta'(t), exactly the implicit derivative.
-    dz = jnp.where(ok, dz, -1.0)
-    t_star = t - zeta(ff, t) / dz
-    return t_star, ok
+    # The landing point follows to first order in the (round-off) step.
+    p_live = ff.position(t, model)
+    dz = jnp.where(ok, v[2], -1.0)
+    t_star = t - p_live[2] / dz
+    return t_star, ok, p_live + v * (t_star - t)
 
 
 _landing_core_jit = eqx.filter_jit(_landing_core)
@@ -559,20 +559,36 @@ _landing_core_jit = eqx.filter_jit(_landing_core)
 def landing_time(ff: FreeFall, model: Model = "exact") -> Scalar:
     """Landing time [s], the root of $\\zeta(t) = 0$ for the solution `model`.
 
-    Newton's method from the parabola's flight time (fixed iterations, no
-    gradient), then one implicit step, so `grad` gives the exact implicit
-    derivative without differentiating the iteration. For long flights a scan of
-    128 points before that root looks for an earlier downward crossing (which it
-    finds unless the body dips below ground and back between two of them).
+    Newton's method kept inside a bracket (fixed iterations, no gradient), then one implicit step, so `grad` gives the exact implicit
+    derivative without differentiating the iteration. The root is bracketed as the
+    first downward crossing on a log-spaced grid of 256 times up to `horizon`
+    (so an earlier landing hides only if the body dips below ground and back up
+    between two of them).
 
     Raises `ValueError` (or, under `jit`, a run-time error) naming `horizon` if
     the body does not come down within `ff.horizon` seconds.
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
-    t, ok = _landing_core_jit(ff, model)
+    if model == "series" and is_concrete(ff.v0) and bool(ff.v0 != 0):
+        raise ValueError(
+            "`model='series'` is Bucerius's eq. (19), the fall from rest: it needs "
+            "`v0` = 0 (use 'exact' or 'sommerfeld' for a throw)."
+        )
+    return _landing_checked(ff, model)[0]
+
+
+def _landing_checked(ff: FreeFall, model: str):
+    if model not in MODELS:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
+    if model == "series" and is_concrete(ff.v0) and bool(ff.v0 != 0):
+        raise ValueError(
+            "`model='series'` is Bucerius's eq. (19), the fall from rest: it needs "
+            "`v0` = 0 (use 'exact' or 'sommerfeld' for a throw)."
+        )
+    t, ok, p = _landing_core_jit(ff, model)
     within = f" = {float(ff.horizon)} s" if is_concrete(ff.horizon) else " seconds"
-    return _require(
+    t = _require(
         t,
         ok,
         "`horizon` must be longer than the flight: the body does not come down to "
@@ -581,6 +597,7 @@ def landing_time(ff: FreeFall, model: Model = "exact") -> Scalar:
         t if is_concrete(t) and bool(jnp.isfinite(t)) else None,
         "the landing-time estimate [s] is",
     )
+    return t, p
 
 
 class Landing(eqx.Module):
@@ -604,8 +621,7 @@ def landing(ff: FreeFall, model: Model = "exact") -> Landing:
 
     Differentiable in every field of `ff` (implicitly through the landing time).
     """
-    t = landing_time(ff, model)
-    p = ff.position(t, model)
+    t, p = _landing_checked(ff, model)
     return Landing(t=t, south=p[0], east=p[1], position=p)
 
 
@@ -707,7 +723,7 @@ def _vector_field(t, Y, args):
 
 
 def _full(ff, t, Y, S):
-    y = Y * S
+    y = Y * jnp.reshape(S, (1,) * (Y.ndim - 1) + (6,))
     vpar = jnp.stack(
         [
             ff.v0 * ff.cos_alpha * jnp.ones_like(t),
@@ -824,6 +840,11 @@ def landing_sensitivity(ff: FreeFall, model: Model = "exact") -> Landing:
     `landing_sensitivity(ff).east.height` is $\\partial\\eta_{land}/\\partial h$
     [m/m] and `.east.latitude` is $\\partial\\eta_{land}/\\partial\\varphi$ [m/rad].
     """
+    return _sensitivity_jit(ff, model)
+
+
+@eqx.filter_jit
+def _sensitivity_jit(ff: FreeFall, model: str) -> Landing:
     return jax.jacfwd(lambda f: landing(f, model))(ff)
 
 
@@ -887,23 +908,31 @@ def aim_throw(
     e0 = jnp.arctan2(v**2 - jnp.sqrt(jnp.maximum(disc, 0.0)), g * dist)
     a0 = jnp.arctan2(xe, xs)
 
-    def point(p):
-        ff = FreeFall.from_angles(h, latitude, v, p[0], p[1], **kwargs)
-        ld = landing(ff)
-        return jnp.stack([ld.south, ld.east])
-
-    target = jnp.stack([xs, xe])
-
-    def step(_, p):
-        r = point(p) - target
-        J = jax.jacfwd(point)(p)
-        return p - jnp.linalg.solve(J, r)
-
-    p = jax.lax.fori_loop(0, n_iter, step, jnp.stack([e0, a0]))
-    ff = FreeFall.from_angles(h, latitude, v, p[0], p[1], **kwargs)
+    fields = {
+        k: as_scalar(k, kwargs.pop(k)) for k in ("g", "omega", "horizon") if k in kwargs
+    }
+    if kwargs:
+        raise ValueError(f"`aim_throw` got unexpected arguments {sorted(kwargs)}.")
+    lat = as_scalar("latitude", latitude)
+    p0 = jnp.stack([e0, a0])
+    p = _aim_newton(h, lat, v, jnp.stack([xs, xe]), p0, fields, n_iter)
+    ff = FreeFall.from_angles(h, lat, v, p[0], p[1], **fields)
     ld = landing(ff)
     miss = jnp.hypot(ld.south - xs, ld.east - xe)
     return Aim(throw=ff, elevation=p[0], azimuth=p[1], landing=ld, miss=miss)
+
+
+@eqx.filter_jit
+def _aim_newton(h, lat, v, target, p0, fields, n_iter):
+    def point(p):
+        ld = landing(FreeFall.from_angles(h, lat, v, p[0], p[1], **fields))
+        return jnp.stack([ld.south, ld.east])
+
+    def step(_, p):
+        J = jax.jacfwd(point)(p)
+        return p - jnp.linalg.solve(J, point(p) - target)
+
+    return jax.lax.fori_loop(0, n_iter, step, p0)
 
 
 __all__ = [
@@ -922,6 +951,7 @@ __all__ = [
     "landing",
     "landing_sensitivity",
     "landing_time",
+    "printed_trajectory",
     "residual_eq3",
     "solve_freefall",
 ]
