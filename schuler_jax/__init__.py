@@ -21,6 +21,20 @@ from ._closed_forms import (
 )
 from ._design import GyroPendulum as GyroPendulum
 from ._earth import Earth as Earth
+from ._freefall import Aim as Aim
+from ._freefall import FreeFall as FreeFall
+from ._freefall import FreeFallSolution as FreeFallSolution
+from ._freefall import Landing as Landing
+from ._freefall import aim_throw as aim_throw
+from ._freefall import classical_deviation as classical_deviation
+from ._freefall import east_coriolis_leading as east_coriolis_leading
+from ._freefall import eta_as_printed as eta_as_printed
+from ._freefall import landing as landing
+from ._freefall import landing_sensitivity as landing_sensitivity
+from ._freefall import landing_time as landing_time
+from ._freefall import printed_trajectory as printed_trajectory
+from ._freefall import residual_eq3 as residual_eq3
+from ._freefall import solve_freefall as solve_freefall
 from ._motion import AbstractMotion as AbstractMotion, AtRest as AtRest
 from ._motion import AbstractPerturbation as AbstractPerturbation
 from ._motion import Composite as Composite
