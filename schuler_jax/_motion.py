@@ -31,6 +31,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 
 from ._custom_types import Array, Scalar, ScalarLike, Vector3
 from ._earth import Earth, default_earth
@@ -79,16 +80,34 @@ def _integral(integrand, edges_of, params, t):
     return _segment_quadrature(lambda s: integrand(params, s), edges_of(params), t)
 
 
-@_integral.defjvp
 def _integral_jvp(integrand, edges_of, primals, tangents):
     params, t = primals
     dparams, dt = tangents
-    out, dout = jax.jvp(
-        lambda p: _segment_quadrature(lambda s: integrand(p, s), edges_of(p), t),
-        (params,),
-        (dparams,),
-    )
+    is_zero = lambda x: isinstance(x, SymbolicZero)
+    leaves = jax.tree.leaves(dparams, is_leaf=is_zero)
+    if all(is_zero(x) for x in leaves):
+        # Differentiating in time only (velocity, acceleration): skip the
+        # parameter tangent of the quadrature, which would double the graph.
+        out = _integral(integrand, edges_of, params, t)
+        dout = jnp.zeros_like(out)
+    else:
+        dparams = jax.tree.map(
+            lambda d, p: jnp.zeros_like(p) if is_zero(d) else d,
+            dparams,
+            params,
+            is_leaf=is_zero,
+        )
+        out, dout = jax.jvp(
+            lambda p: _segment_quadrature(lambda s: integrand(p, s), edges_of(p), t),
+            (params,),
+            (dparams,),
+        )
+    if is_zero(dt):
+        return out, dout
     return out, dout + integrand(params, t) * dt
+
+
+_integral.defjvp(_integral_jvp, symbolic_zeros=True)
 
 
 # --------------------------------------------------------------------------
