@@ -22,7 +22,7 @@ plus `solve_freefall`, the diffrax solution of (3).
 Every real fall has $\\omega t \\ll 1$, where the closed forms are differences of
 large, nearly equal terms ($\\bar g/\\omega^2$ times $1 - \\cos\\omega t - \\dots$).
 They are evaluated here as the flat-Earth parabola plus a deviation written as
-$(\\omega t)^n$ times entire functions of $\\omega t$ (`_G`, `_F`, `_H`, ...), each
+$(\\omega t)^n$ times entire functions of $\\omega t$ (`_exact_functions`, ...), each
 computed by its Taylor series for $|\\omega t| < 1$ and by its closed form
 otherwise. No component loses digits, the micrometre south deviation included.
 
@@ -67,22 +67,20 @@ _UNIT_NORM_TOL = 1e-6
 # ---------------------------------------------------------------------------
 
 _SWITCH = 1.0
-_NTERMS = 12
+_NTERMS = 10
 
 
 def _coeffs(term) -> tuple[float, ...]:
     return tuple(term(j) for j in range(_NTERMS))
 
 
-# G(x) = (x sin x - (1 - cos x))/x^2 = 1/2 - x^2/8 + ...
-_G_C = _coeffs(lambda j: (-1) ** j * (2 * j + 1) / math.factorial(2 * j + 2))
-# F(x) = (1/2 - G(x))/x^2 = (1 - cos x - x sin x + x^2/2)/x^4 = 1/8 - x^2/144 + ...
+# F(x) = (1 - cos x - x sin x + x^2/2)/x^4 = 1/8 - x^2/144 + ...; and
+# G(x) = (x sin x - (1 - cos x))/x^2 = 1/2 - x^2 F(x).
 _F_C = _coeffs(lambda j: (-1) ** j * (2 * j + 3) / math.factorial(2 * j + 4))
 # H(x) = (sin x - x cos x)/x^3 = 1/3 - x^2/30 + ...
 _H_C = _coeffs(lambda j: (-1) ** j * (2 * j + 2) / math.factorial(2 * j + 3))
-# P(x) = (1 - cos x)/x^2 = 1/2 - x^2/24 + ...
-_P_C = _coeffs(lambda j: (-1) ** j / math.factorial(2 * j + 2))
-# P2(x) = (1/2 - P(x))/x^2 = (cos x - 1 + x^2/2)/x^4 = 1/24 - ...
+# P2(x) = (cos x - 1 + x^2/2)/x^4 = 1/24 - ...; and P(x) = (1 - cos x)/x^2
+# = 1/2 - x^2 P2(x).
 _P2_C = _coeffs(lambda j: (-1) ** j / math.factorial(2 * j + 4))
 # Q(x) = (x - sin x)/x^3 = 1/6 - x^2/120 + ...
 _Q_C = _coeffs(lambda j: (-1) ** j / math.factorial(2 * j + 3))
@@ -95,40 +93,34 @@ def _even_series(x2, coeffs):
     return acc
 
 
-def _switched(x, coeffs, closed):
-    """`coeffs` series for |x| < 1, `closed(x)` otherwise; both branches NaN-free."""
-    small = jnp.abs(x) < _SWITCH
-    xs = jnp.where(small, x, 0.0)
-    xb = jnp.where(small, _SWITCH, x)
-    return jnp.where(small, _even_series(xs * xs, coeffs), closed(xb))
-
-
 def _one_minus_cos(x):
     return 2 * jnp.sin(x / 2) ** 2
 
 
-def _G(x):
-    return _switched(x, _G_C, lambda x: (x * jnp.sin(x) - _one_minus_cos(x)) / x**2)
+def _exact_functions(x):
+    """F, G, H of x = omega t (see above): series for |x| < 1, closed form
+    otherwise, both branches NaN-free (the series truncation at |x| = 1 is
+    ~1e-20 relative; the closed forms lose at most a factor ~10 for |x| >= 1).
+    """
+    small = jnp.abs(x) < _SWITCH
+    xs = jnp.where(small, x, 0.0)
+    xb = jnp.where(small, _SWITCH, x)
+    sin, cos = jnp.sin(xb), jnp.cos(xb)
+    g_closed = (xb * sin - _one_minus_cos(xb)) / xb**2
+    f = jnp.where(small, _even_series(xs**2, _F_C), (0.5 - g_closed) / xb**2)
+    h = jnp.where(small, _even_series(xs**2, _H_C), (sin - xb * cos) / xb**3)
+    return f, 0.5 - x**2 * f, h
 
 
-def _F(x):
-    return _switched(x, _F_C, lambda x: (0.5 - _G(x)) / x**2)
-
-
-def _H(x):
-    return _switched(x, _H_C, lambda x: (jnp.sin(x) - x * jnp.cos(x)) / x**3)
-
-
-def _P(x):
-    return _switched(x, _P_C, lambda x: _one_minus_cos(x) / x**2)
-
-
-def _P2(x):
-    return _switched(x, _P2_C, lambda x: (0.5 - _P(x)) / x**2)
-
-
-def _Q(x):
-    return _switched(x, _Q_C, lambda x: (x - jnp.sin(x)) / x**3)
+def _coriolis_functions(x):
+    """P2, P, Q of x = 2 omega t (see above), as `_exact_functions`."""
+    small = jnp.abs(x) < _SWITCH
+    xs = jnp.where(small, x, 0.0)
+    xb = jnp.where(small, _SWITCH, x)
+    p_closed = _one_minus_cos(xb) / xb**2
+    p2 = jnp.where(small, _even_series(xs**2, _P2_C), (0.5 - p_closed) / xb**2)
+    q = jnp.where(small, _even_series(xs**2, _Q_C), (xb - jnp.sin(xb)) / xb**3)
+    return p2, 0.5 - x**2 * p2, q
 
 
 # ---------------------------------------------------------------------------
@@ -365,10 +357,11 @@ class FreeFall(eqx.Module):
         cb, cd = self.cos_beta, self.cos_delta
         th = w * t
         sin, omc = jnp.sin(th), _one_minus_cos(th)
-        grav = th**2 * (g * t**2 * _F(th) + h * _G(th))
+        F, G, H = _exact_functions(th)
+        grav = th**2 * (g * t**2 * F + h * G)
         vel = u * t * (cb * sin - cd * omc)
         dxi = s * vel + s * c * grav
-        deta = -u * t * (cb * omc + cd * sin) + c * (g - h * w**2) * t**2 * th * _H(th)
+        deta = -u * t * (cb * omc + cd * sin) + c * (g - h * w**2) * t**2 * th * H
         dzeta = c * vel + c**2 * grav
         return jnp.stack([dxi, deta, dzeta], axis=-1)
 
@@ -385,9 +378,9 @@ class FreeFall(eqx.Module):
         w, g, u = self.omega, self.g, self.v0
         cb, cd = self.cos_beta, self.cos_delta
         ph = 2 * w * t
-        p, q = _P(ph), _Q(ph)
+        p2, p, q = _coriolis_functions(ph)
         vel = u * t * (cb * ph * p - cd * ph**2 * q)
-        grav = g * t**2 * ph**2 * _P2(ph)
+        grav = g * t**2 * ph**2 * p2
         dxi = s * vel + s * c * grav
         deta = -u * t * (cb * ph**2 * q + cd * ph * p) + c * g * t**2 * ph * q
         dzeta = c * vel + c**2 * grav
@@ -450,11 +443,12 @@ def eta_as_printed(ff: FreeFall, t: Float[Array, "*t"]) -> Float[Array, "*t"]:
     _, c = ff._trig()
     w, g, h, u = ff.omega, ff.g, ff.height, ff.v0
     th = w * t
+    _, G, H = _exact_functions(th)
     # (1/w)(1 - cos - th sin) = -w t^2 G(th), without the 1/w.
     return (
-        -u * ff.cos_delta * w * t**2 * _G(th)
+        -u * ff.cos_delta * w * t**2 * G
         + u * t * ff.cos_beta * jnp.cos(th)
-        + c * (g - h * w**2) * t**2 * th * _H(th)
+        + c * (g - h * w**2) * t**2 * th * H
     )
 
 
