@@ -188,9 +188,10 @@ class WaveBand(AbstractBand):
         return 5 * x**-5 * jnp.exp(-1.25 * x**-4) * self.gamma**peak / wp
 
     def _log_panels(self):
-        # Tails: below 0.5 w_p the PM CDF is exp(-20); above 100 w_p, 1.25e-8.
+        # Tails: below 0.4 w_p the PM CDF is exp(-48.8); above 1000 w_p, 1.25e-12.
         wp = 2 * jnp.pi / self.peak_period
-        return jnp.log(wp) + jnp.log(jnp.asarray([0.5, 0.85, 1.0, 1.2, 2.0, 100.0]))
+        edges = jnp.asarray([0.4, 0.85, 1.0, 1.2, 2.0, 10.0, 1000.0])
+        return jnp.log(wp) + jnp.log(edges)
 
     def shape(self, w):
         w_n, wt = _log_nodes(self._log_panels(), _NORM_NODES)

@@ -11,9 +11,15 @@ from schuler_jax._motion import AbstractMotion, _east_north, _latlon, _rot_z
 
 OMEGA_Z = lambda e: jnp.stack([0.0 * e.Omega, 0.0 * e.Omega, e.Omega])
 
-horizontal = jax.jit(lambda m, t: m.horizontal(t))
-speed = jax.jit(lambda m, t: jax.value_and_grad(m.speed_at)(t))
-dpsi_dt = jax.jit(jax.grad(lambda m, t: m.psi(t), argnums=1))
+# Times go in as strong float64 arrays: a Python float is weakly typed and
+# would trigger a second compilation of the same function.
+_f = lambda t: jnp.asarray(t, dtype=float)
+_horizontal = jax.jit(lambda m, t: m.horizontal(t))
+horizontal = lambda m, t: _horizontal(m, _f(t))
+_speed = jax.jit(lambda m, t: jax.value_and_grad(m.speed_at)(t))
+speed = lambda m, t: _speed(m, _f(t))
+_dpsi_dt = jax.jit(jax.grad(lambda m, t: m.psi(t), argnums=1))
+dpsi_dt = lambda m, t: _dpsi_dt(m, _f(t))
 
 
 def east_north(m, t):
@@ -22,7 +28,8 @@ def east_north(m, t):
     return complex(np.exp(1j * float(h.psi)) * complex(h.vdot))
 
 
-kin = jax.jit(lambda m, t: (m.position(t), m.velocity(t), m.acceleration(t)))
+_kin = jax.jit(lambda m, t: (m.position(t), m.velocity(t), m.acceleration(t)))
+kin = lambda m, t: _kin(m, _f(t))
 
 
 @pytest.fixture(scope="module")
@@ -247,10 +254,19 @@ def test_course_through_pole():
 # -- short-period motion ---------------------------------------------------------
 
 
+def _perturbations(roll, heave, vibration):
+    # One pytree structure for all composites below: compiled once.
+    return (
+        sj.Roll(roll, 10.0),
+        sj.Heave(heave, 8.0),
+        sj.Vibration([[0.0, vibration, 0.0]], [50.0]),
+    )
+
+
 def test_heave_and_roll():
     e = sj.Earth()
     rest = sj.AtRest(45.0)
-    roll = sj.Composite(rest, (sj.Roll(5.0, 10.0), sj.Heave(1.5, 8.0)))
+    roll = sj.Composite(rest, _perturbations(5.0, 1.5, 0.0))
     r, v, a = kin(roll, 2.0)
     # (at t = 2 s the roll angle is not zero, so subtract its vertical part)
     r = r - (10.0 * (np.cos(np.deg2rad(5.0) * np.sin(0.4 * np.pi)) - 1)) * r / e.R
@@ -273,8 +289,7 @@ def test_heave_and_roll():
 
 
 def test_vibration_superposes():
-    vib = sj.Vibration([[0.0, 1e-4, 0.0]], [50.0])
-    m = sj.Composite(sj.AtRest(10.0), (vib,))
+    m = sj.Composite(sj.AtRest(10.0), _perturbations(0.0, 0.0, 1e-4))
     t = 0.013
     d = east_north(m, t) - east_north(sj.AtRest(10.0), t)
     # left = west for a north heading
