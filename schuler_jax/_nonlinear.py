@@ -1,0 +1,406 @@
+"""The full nonlinear gyro-pendulum, Magnus (1966), eq. (8), and its solution.
+
+Eq. (8), $A \\ddot e + H_0 (\\dot e \\times e) + k e = F$, with
+$F = m z_M \\dot v + [m g z_M - (3g/R)(C - A)(e \\cdot n)] n$, is exact for
+the gyro-pendulum model: any deviation, any speed, gravity gradient included.
+The multiplier k is not free: it is the constraint force that keeps
+$|e| = 1$, $k = A|\\dot e|^2 + F \\cdot e$ (dot (8) with e). Two equivalent
+explicit forms are implemented:
+
+- `SphereField`, state $(e, \\dot e)$:
+  $A \\ddot e = (I - e e^T) F - H_0 (\\dot e \\times e) - A |\\dot e|^2 e$.
+  For generic solvers (the tight-tolerance reference).
+- `GyroField`, state $(e, H)$ with $H = H_0 e + A (e \\times \\dot e)$ the
+  angular momentum about A: $\\dot e = (H \\times e)/A$, $\\dot H = e \\times F$.
+  For the fast-gyro solver `FastGyro`, which keeps $|e| = 1$ and
+  $H \\cdot e = H_0$ exactly.
+
+Heave ($|R|$ not constant) is handled by evaluating gravity at the actual
+radius: $g \\to \\mu/|R|^2$ and $3g/R \\to 3\\mu/|R|^3$.
+
+The comparison with the linear model (17) (stiffness change $|v|^2/(gR)$,
+$|d|^2$ terms, heave modulation of k, frame twist) needs `schuler_jax._linear`;
+its hook is `NonlinearSolution.deviation` (complex $d_E + i d_N$, the same
+convention as (17)) and `NonlinearSolution.n`/`east`/`north`.
+"""
+
+import diffrax as dfx
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Complex, Float
+
+from ._closed_forms import modes
+from ._custom_types import Scalar, ScalarLike, Vector3
+from ._design import GyroPendulum
+from ._gyro_solver import FastGyro
+from ._motion import AbstractMotion
+from ._validate import is_concrete
+from ._x64 import ensure_x64
+
+
+class NonlinearResults(dfx.RESULTS):  # pyright: ignore
+    """diffrax's `RESULTS`, plus the ways a gyro-pendulum simulation can fail."""
+
+    unstable_design = (
+        "The design is unstable: H0^2 + 4 A k < 0 (or k <= 0 with H0 = 0), with "
+        "k = m g z_M - (3g/R)(C - A) (Magnus (1966), eqs. 12, 18: the modes are not "
+        "real). Raise z_M, lower C, or spin the rotor faster."
+    )
+    deviation_bound_exceeded = (
+        "The deviation |e - n| grew past `max_deviation`: the indicator has toppled "
+        "or the disturbance is too violent for this design."
+    )
+    nonfinite_solution = (
+        "The solution became NaN or infinite (solver failure); try a smaller step "
+        "or a tighter tolerance."
+    )
+
+
+def _frame(motion: AbstractMotion, t) -> tuple[Vector3, Scalar, Vector3]:
+    R = motion.position(t)
+    r = jnp.linalg.norm(R)
+    return R, r, R / r
+
+
+def kinematics(motion: AbstractMotion, t: ScalarLike) -> Float[Array, " 7"]:
+    r"""What eq. (8) needs of the motion at time `t`, packed as one array:
+    $(n, |R|, \dot v)$ (unit radial vector, radius [m], inertial acceleration
+    of A [m/s^2])."""
+    _, r, n = _frame(motion, t)
+    return jnp.concatenate([n, r[None], motion.acceleration(t)])
+
+
+def forcing_from(design: GyroPendulum, earth, kin, e: Vector3) -> Vector3:
+    """`forcing` from packed `kinematics`."""
+    n, r, vdot = kin[:3], kin[3], kin[4:]
+    g = earth.mu / r**2
+    en = jnp.dot(e, n)
+    radial = design.m * g * design.z_M - (3 * g / r) * (design.C - design.A) * en
+    return design.m * design.z_M * vdot + radial * n
+
+
+def forcing(
+    design: GyroPendulum, motion: AbstractMotion, t: ScalarLike, e: Vector3
+) -> Vector3:
+    """The applied force term of Magnus (1966), eq. (8) [kg m^2/s^2 = N m]:
+    $F = m z_M \\dot v + [m g z_M - (3g/R)(C - A)(e \\cdot n)] n$,
+    with gravity at the actual radius, $g = \\mu/|R|^2$, $3g/R = 3\\mu/|R|^3$
+    (heave). The torque about A is $e \times F$: the acceleration of A,
+    homogeneous gravity, and the gravity gradient (eqs. 1-7).
+
+    **Arguments:**
+
+    - `design`: the gyro-pendulum.
+    - `motion`: the motion of the suspension point A.
+    - `t`: time [s].
+    - `e`: unit axis vector (inertial axes).
+    """
+    return forcing_from(design, motion.earth, kinematics(motion, t), e)
+
+
+class SphereField(eqx.Module):
+    """Eq. (8) of Magnus (1966) as an explicit ODE on the unit sphere, state
+    $(e, \\dot e)$:
+    $A \\ddot e = (I - e e^T) F - H_0 (\\dot e \\times e) - A |\\dot e|^2 e$,
+    i.e. $k(t) = A |\\dot e|^2 + F \\cdot e$, the constraint force (never a free k).
+
+    **Arguments:**
+
+    - `design`: the `GyroPendulum`.
+    - `motion`: an `AbstractMotion` of the suspension point.
+
+    Called as a diffrax vector field `field(t, (e, edot), args)`.
+    """
+
+    design: GyroPendulum
+    motion: AbstractMotion
+
+    def __call__(self, t, y, args):
+        del args
+        e, edot = y
+        d = self.design
+        F = forcing(d, self.motion, t, e)
+        k = d.A * jnp.dot(edot, edot) + jnp.dot(F, e)
+        eddot = (F - d.H0 * jnp.cross(edot, e) - k * e) / d.A
+        return (edot, eddot)
+
+
+class GyroField(eqx.Module):
+    """Eq. (8) of Magnus (1966) in angular-momentum form, state $(e, H)$ with
+    $H = H_0 e + A (e \\times \\dot e)$ (angular momentum about A):
+    $\\dot e = (H \\times e)/A$, $\\dot H = e \\times F(e, t)$.
+    Both $|e| = 1$ and $H \\cdot e = H_0$ are exact invariants.
+
+    **Arguments:**
+
+    - `design`: the `GyroPendulum`.
+    - `motion`: an `AbstractMotion` of the suspension point.
+    """
+
+    design: GyroPendulum
+    motion: AbstractMotion
+
+    def __call__(self, t, y, args):
+        del args
+        return self.rate(y, self.kinematics(t))
+
+    def kinematics(self, t) -> Float[Array, " 7"]:
+        """The time-only part, `kinematics(motion, t)`; `FastGyro` evaluates it
+        once per stage time, batched, instead of once per stage."""
+        return kinematics(self.motion, t)
+
+    def rate(self, y, kin):
+        """The right-hand side from the state and the packed kinematics."""
+        e, H = y
+        F = forcing_from(self.design, self.motion.earth, kin, e)
+        return (jnp.cross(H, e) / self.design.A, jnp.cross(e, F))
+
+
+def is_stable(design: GyroPendulum, motion: AbstractMotion):
+    r"""Whether the design is stable at rest (`modes(...).stable`, eq. 18):
+    $H_0^2 + 4 A k \ge 0$ for a gyro, $k > 0$ for a body pendulum."""
+    return modes(design, motion.earth).stable
+
+
+class NonlinearSolution(eqx.Module):
+    """The solution of the nonlinear model, eq. (8) of Magnus (1966).
+
+    **Fields** (`T` saved times):
+
+    - `ts`: save times [s], shape `(T,)`.
+    - `e`: the 3-D axis, inertial axes, shape `(T, 3)`.
+    - `edot`: its inertial rate [1/s], `(T, 3)`.
+    - `H`: angular momentum about A [kg m^2/s], `(T, 3)`.
+    - `n`: local (geocentric) vertical $R/|R|$, `(T, 3)`.
+    - `east`, `north`: local horizontal unit vectors, `(T, 3)` (undefined at
+        the poles).
+    - `d`: the 3-D deviation $e - n$, `(T, 3)`.
+    - `deviation`: $d_E + i d_N$, the horizontal deviation in geographic axes
+        [rad], `(T,)` complex (the complex plane of eq. 17).
+    - `norm_drift`: $|e| - 1$, `(T,)`.
+    - `H_axial`: $H \\cdot e$ [kg m^2/s], `(T,)`; exactly `H0` for the true flow.
+    - `H0`: the design's conserved axial angular momentum [kg m^2/s].
+    - `result`: a `NonlinearResults` item; `successful` or the cause of failure.
+    - `stats`: diffrax's statistics (`num_steps`, `num_accepted_steps`, ...).
+    """
+
+    ts: Float[Array, " T"]
+    e: Float[Array, "T 3"]
+    edot: Float[Array, "T 3"]
+    H: Float[Array, "T 3"]
+    n: Float[Array, "T 3"]
+    east: Float[Array, "T 3"]
+    north: Float[Array, "T 3"]
+    d: Float[Array, "T 3"]
+    deviation: Complex[Array, " T"]
+    norm_drift: Float[Array, " T"]
+    H_axial: Float[Array, " T"]
+    H0: Scalar
+    result: NonlinearResults
+    stats: dict
+
+    @property
+    def deviation_angle(self) -> Float[Array, " T"]:
+        """The angle between the indicated and the true vertical [rad]."""
+        c = jnp.sum(self.e * self.n, axis=-1) / jnp.linalg.norm(self.e, axis=-1)
+        s = jnp.linalg.norm(jnp.cross(self.e, self.n), axis=-1)
+        return jnp.arctan2(s, c)
+
+
+def _local_axes(motion: AbstractMotion, t):
+    _, _, n = _frame(motion, t)
+    # Inertial z is the polar axis (see _motion.py): east = z x n, normalised.
+    z = jnp.array([0.0, 0.0, 1.0])
+    east = jnp.cross(z, n)
+    east = east / jnp.linalg.norm(east)
+    return n, east, jnp.cross(n, east)
+
+
+def default_initial_state(design: GyroPendulum, motion: AbstractMotion, t0):
+    """On the local vertical, following it: $e_0 = n(t_0)$,
+    $\\dot e_0 = \\dot n(t_0) = (v - (v \\cdot n) n)/|R|$. For the tuned body
+    pendulum this is the exact solution $e = n$."""
+    _, r, n = _frame(motion, t0)
+    v = motion.velocity(t0)
+    return n, (v - jnp.dot(v, n) * n) / r
+
+
+def _raise_or_mark(result, throw, token):
+    if not throw:
+        return token
+    if not result.is_traced():
+        if result != NonlinearResults.successful:
+            raise RuntimeError(NonlinearResults[result])
+        return token
+    return result.error_if(token, result != NonlinearResults.successful)
+
+
+def simulate_nonlinear(
+    design: GyroPendulum,
+    motion: AbstractMotion,
+    t0: ScalarLike,
+    t1: ScalarLike,
+    *,
+    solver: dfx.AbstractSolver | None = None,
+    stepsize_controller: dfx.AbstractStepSizeController | None = None,
+    dt0: ScalarLike | None = None,
+    saveat: dfx.SaveAt | None = None,
+    adjoint: dfx.AbstractAdjoint = dfx.RecursiveCheckpointAdjoint(),
+    max_steps: int | None = 2**20,
+    throw: bool = True,
+    progress_meter: dfx.AbstractProgressMeter = dfx.NoProgressMeter(),
+    e0: Vector3 | None = None,
+    edot0: Vector3 | None = None,
+    max_deviation: ScalarLike = 1.0,
+) -> NonlinearSolution:
+    """Simulate the nonlinear gyro-pendulum, Magnus (1966), eq. (8), for any
+    motion of the suspension point.
+
+    **Arguments:**
+
+    - `design`: the `GyroPendulum`.
+    - `motion`: an `AbstractMotion` (inertial, Earth-centred axes).
+    - `t0`, `t1`: start and end time [s].
+    - `solver`: a diffrax solver. Default `FastGyro()`, which integrates the
+        $(e, H)$ form (`GyroField`) with a step that does not depend on the
+        nutation rate. Any other solver (e.g. `diffrax.Dopri8()`) integrates the
+        $(e, \\dot e)$ form (`SphereField`).
+    - `stepsize_controller`: default `PIDController(rtol=1e-9, atol=1e-12)`.
+    - `dt0`: initial step [s]; `None` lets diffrax choose (needs an adaptive
+        controller).
+    - `saveat`: default 501 equally spaced times. Only `ts` and `t1` saves are
+        supported.
+    - `adjoint`, `max_steps`, `progress_meter`: as `diffrax.diffeqsolve`.
+    - `throw`: raise on failure (default). With `False` the failure is
+        reported in `result` (for batches under `vmap`).
+    - `e0`, `edot0`: initial axis and its rate [1/s] (inertial axes). Default:
+        on the local vertical with the rate of the vertical,
+        $e_0 = n$, $\\dot e_0 = \\dot n$ (`default_initial_state`). `e0` is
+        normalised; the radial part of `edot0` is removed.
+    - `max_deviation`: bound on $|e - n|$ [rad-like chord] beyond which the
+        run stops with `deviation_bound_exceeded`. Default 1.
+
+    **Returns:**
+
+    A `NonlinearSolution`.
+
+    **Raises:**
+
+    `Float64RequiredError` in float32 mode; `RuntimeError` naming the cause if
+    `throw` and the design is unstable, the deviation bound is exceeded, the
+    solver fails (e.g. `max_steps`) or the solution is not finite.
+    """
+    ensure_x64()
+    t0 = jnp.asarray(t0, dtype=float)
+    t1 = jnp.asarray(t1, dtype=float)
+    if solver is None:
+        solver = FastGyro()
+    if stepsize_controller is None:
+        stepsize_controller = dfx.PIDController(rtol=1e-9, atol=1e-12)
+    if saveat is None:
+        saveat = dfx.SaveAt(ts=jnp.linspace(t0, t1, 501))
+    if not isinstance(saveat.subs, dfx.SubSaveAt) or saveat.subs.steps or saveat.dense:
+        raise ValueError("`saveat` must save `y` at `ts` and/or `t1` only.")
+    gyro_form = isinstance(solver, FastGyro)
+    stable = is_stable(design, motion)
+    if throw and is_concrete(stable) and not bool(stable):
+        # Refuse before integrating: an unstable design diverges, slowly.
+        raise ValueError(NonlinearResults[NonlinearResults.unstable_design])
+
+    if e0 is None and edot0 is None:
+        e0_, edot0_ = default_initial_state(design, motion, t0)
+    else:
+        n0, ndot0 = default_initial_state(design, motion, t0)
+        e0_ = n0 if e0 is None else jnp.asarray(e0, dtype=float)
+        e0_ = e0_ / jnp.linalg.norm(e0_)
+        edot0_ = ndot0 if edot0 is None else jnp.asarray(edot0, dtype=float)
+        edot0_ = edot0_ - jnp.dot(edot0_, e0_) * e0_
+    A, H0 = design.A, design.H0
+    if gyro_form:
+        field = GyroField(design, motion)
+        y0 = (e0_, H0 * e0_ + A * jnp.cross(e0_, edot0_))
+    else:
+        field = SphereField(design, motion)
+        y0 = (e0_, edot0_)
+
+    max_dev = jnp.asarray(max_deviation, dtype=float)
+
+    def too_far(t, y, args, **kwargs):
+        del args, kwargs
+        _, _, n = _frame(motion, t)
+        return jnp.linalg.norm(y[0] - n) > max_dev
+
+    sol = dfx.diffeqsolve(
+        dfx.ODETerm(field),
+        solver,
+        t0,
+        t1,
+        dt0,
+        y0,
+        saveat=saveat,
+        stepsize_controller=stepsize_controller,
+        adjoint=adjoint,
+        max_steps=max_steps,
+        throw=False,
+        progress_meter=progress_meter,
+        event=dfx.Event(too_far),
+    )
+
+    ts = sol.ts
+    e = sol.ys[0]
+    if gyro_form:
+        H = sol.ys[1]
+        edot = jnp.cross(H, e) / A
+    else:
+        edot = sol.ys[1]
+        H = H0 * e + A * jnp.cross(e, edot)
+    n, east, north = jax.vmap(lambda t: _local_axes(motion, t))(ts)
+    d = e - n
+    deviation = jax.lax.complex(jnp.sum(d * east, -1), jnp.sum(d * north, -1))
+
+    result = NonlinearResults.promote(sol.result)
+    result = NonlinearResults.where(
+        result == NonlinearResults.event_occurred,
+        NonlinearResults.deviation_bound_exceeded,
+        result,
+    )
+    finite = jnp.all(jnp.isfinite(e)) & jnp.all(jnp.isfinite(H))
+    result = NonlinearResults.where(
+        (result == NonlinearResults.successful) & ~finite,
+        NonlinearResults.nonfinite_solution,
+        result,
+    )
+    result = NonlinearResults.where(stable, result, NonlinearResults.unstable_design)
+    e = _raise_or_mark(result, throw, e)
+
+    return NonlinearSolution(
+        ts=ts,
+        e=e,
+        edot=edot,
+        H=H,
+        n=n,
+        east=east,
+        north=north,
+        d=d,
+        deviation=deviation,
+        norm_drift=jnp.linalg.norm(e, axis=-1) - 1,
+        H_axial=jnp.sum(H * e, -1),
+        H0=H0,
+        result=result,
+        stats=sol.stats,
+    )
+
+
+__all__ = [
+    "GyroField",
+    "NonlinearResults",
+    "NonlinearSolution",
+    "SphereField",
+    "default_initial_state",
+    "forcing",
+    "forcing_from",
+    "kinematics",
+    "is_stable",
+    "simulate_nonlinear",
+]

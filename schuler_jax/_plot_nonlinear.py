@@ -1,0 +1,95 @@
+"""Plots of nonlinear solutions: the 3-D cone of the axis, and deviations
+side by side (for the nonlinear-vs-linear comparison).
+
+matplotlib is imported lazily, so the library does not need a display.
+"""
+
+import numpy as np
+
+
+def _axes3d(ax):
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig = plt.figure(figsize=(6, 6))
+        ax = fig.add_subplot(projection="3d")
+    return ax
+
+
+def plot_cone(
+    sol, *, ax=None, magnify: float | None = None, spokes: int = 24, color="C0"
+):
+    """The cone swept by the axis e(t) about the local vertical, in local
+    East/North/Up axes (the frame that follows the vertical, so nutation and
+    precession are what is left).
+
+    The tip of e is drawn at $(d_E, d_N) \\cdot$ `magnify` horizontally and at
+    height 1; `spokes` lines from the suspension point (the origin) to the tip
+    show the cone. Nutation appears as small loops on the precession circle.
+
+    **Arguments:**
+
+    - `sol`: a `NonlinearSolution`.
+    - `ax`: a 3-D matplotlib axis (created if `None`).
+    - `magnify`: horizontal magnification; default so that the largest
+        deviation is drawn at 0.5.
+    - `spokes`: number of cone generators drawn.
+    - `color`: matplotlib colour.
+
+    **Returns:** the axis.
+    """
+    ax = _axes3d(ax)
+    d = np.asarray(sol.deviation)
+    if magnify is None:
+        peak = float(np.max(np.abs(d))) if d.size else 0.0
+        magnify = 0.5 / peak if peak > 0 else 1.0
+    x, y = magnify * d.real, magnify * d.imag
+    # Height: the vertical component of e, to second order 1 - |d|^2/2.
+    z = np.asarray(np.sum(np.asarray(sol.e) * np.asarray(sol.n), axis=-1))
+    ax.plot(x, y, z, color=color, lw=0.8)
+    for i in np.linspace(0, len(x) - 1, min(spokes, len(x))).astype(int):
+        ax.plot([0, x[i]], [0, y[i]], [0, z[i]], color=color, lw=0.4, alpha=0.5)
+    ax.plot([0, 0], [0, 0], [0, 1], color="k", lw=1.0)  # the true vertical
+    ax.set_xlabel(f"East deviation x {magnify:.3g}")
+    ax.set_ylabel(f"North deviation x {magnify:.3g}")
+    ax.set_zlabel("Up")
+    ax.set_title("Axis cone about the local vertical")
+    return ax
+
+
+def plot_deviations(curves: dict, *, ax=None, component: str = "both", unit="urad"):
+    """Horizontal deviations of several runs on common axes (e.g. nonlinear
+    and linear, eq. 17, on one scenario).
+
+    **Arguments:**
+
+    - `curves`: `{label: (ts, deviation)}` with `deviation` complex
+        $d_E + i d_N$ [rad] (e.g. `(sol.ts, sol.deviation)`).
+    - `ax`: a matplotlib axis (created if `None`).
+    - `component`: `"east"`, `"north"`, `"both"` or `"abs"`.
+    - `unit`: `"rad"`, `"mrad"` or `"urad"`.
+
+    **Returns:** the axis.
+    """
+    import matplotlib.pyplot as plt
+
+    scale = {"rad": 1.0, "mrad": 1e3, "urad": 1e6}[unit]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4))
+    for i, (label, (ts, dev)) in enumerate(curves.items()):
+        t = np.asarray(ts) / 60.0
+        dev = np.asarray(dev) * scale
+        c = f"C{i}"
+        if component in ("east", "both"):
+            ax.plot(t, dev.real, color=c, label=f"{label}: east")
+        if component in ("north", "both"):
+            ax.plot(t, dev.imag, color=c, ls="--", label=f"{label}: north")
+        if component == "abs":
+            ax.plot(t, np.abs(dev), color=c, label=label)
+    ax.set_xlabel("t [min]")
+    ax.set_ylabel(f"deviation [{unit}]")
+    ax.legend(fontsize="small")
+    return ax
+
+
+__all__ = ["plot_cone", "plot_deviations"]
