@@ -21,6 +21,7 @@ from ._closed_forms import (
 )
 from ._design import GyroPendulum as GyroPendulum
 from ._earth import Earth as Earth
+from ._gyro_solver import FastGyro as FastGyro
 from ._freefall import Aim as Aim
 from ._freefall import FreeFall as FreeFall
 from ._freefall import FreeFallSolution as FreeFallSolution
@@ -51,6 +52,15 @@ from ._motion import Turn as Turn
 from ._motion import Vibration as Vibration
 from ._motion import great_circle as great_circle
 from ._motion import ship_scenario as ship_scenario
+from ._nonlinear import GyroField as GyroField
+from ._nonlinear import NonlinearResults as NonlinearResults
+from ._nonlinear import NonlinearSolution as NonlinearSolution
+from ._nonlinear import SphereField as SphereField
+from ._nonlinear import default_initial_state as default_initial_state
+from ._nonlinear import forcing as forcing
+from ._nonlinear import simulate_nonlinear as simulate_nonlinear
+from ._plot_nonlinear import plot_cone as plot_cone
+from ._plot_nonlinear import plot_deviations as plot_deviations
 from ._spectrum import AbstractBand as AbstractBand
 from ._spectrum import AbstractSpectrum as AbstractSpectrum
 from ._spectrum import LogNormalBand as LogNormalBand
