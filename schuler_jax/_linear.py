@@ -1,0 +1,640 @@
+"""The linear model, Magnus (1966) eq. (17), in three forms that agree.
+
+$A\\ddot d - iH_0\\dot d + kd = (m z_M - A/R)\\dot v + i(H_0/R)v = f(t)$, with the
+complex deviation $d$ and the inertial horizontal $v$, $\\dot v$ of the
+suspension point in the non-twisting (parallel-transported) horizontal frame
+(physics.md, section 1). The three forms:
+
+- `simulate_linear`: time domain with diffrax, for any `AbstractMotion`;
+- `linear_closed_form`: the general solution (22), by quadrature of the
+    forcing, with its decomposition (24) into free oscillation, velocity term
+    and the two acceleration terms;
+- `transfer_function` / `acceleration_variance`: frequency domain.
+"""
+
+import math
+import warnings
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Complex, Float
+
+from ._closed_forms import modes, stiffness
+from ._custom_types import Scalar, ScalarLike
+from ._design import GyroPendulum
+from ._earth import Earth
+from ._motion import AbstractMotion, _east_north, _latlon
+from ._x64 import ensure_x64
+
+# Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
+# these, terms of relative size |d|^2 and |v|^2/(gR) that (17) drops exceed
+# 1 % of the result (physics.md: "What (17) drops").
+MAX_LINEAR_DEVIATION = 0.1  # [rad]
+MAX_SPEED_RATIO = 0.1  # |v| / sqrt(g R) [-]
+
+
+class LinearModelWarning(UserWarning):
+    """The linear model (17) was used outside its validity range."""
+
+
+# --- frequency domain ------------------------------------------------------
+
+
+class TransferFunction(eqx.Module):
+    """Response of (17) to a circularly polarised acceleration
+    $\\dot v = e^{iWt}$ (so $v = e^{iWt}/(iW)$) [rad per m/s^2].
+
+    **Fields:**
+
+    - `total`: $G(W) = [m z_M - A/R + H_0/(RW)] / (k + H_0 W - A W^2)$.
+    - `velocity`: the velocity part, $H_0/(R k W)$ (the term $iH_0 v/(Rk)$ of
+        (24): Earth-rate and speed error).
+    - `acceleration`: the rest, $G - H_0/(RkW)$, written without cancellation
+        as $[(m z_M - A/R)k - H_0(H_0 - AW)/R] / (k(k + H_0W - AW^2))$; it is
+        finite at $W = 0$ and vanishes identically for the tuned body pendulum.
+    """
+
+    total: Complex[Array, "*W"]
+    velocity: Complex[Array, "*W"]
+    acceleration: Complex[Array, "*W"]
+
+
+def transfer_function(
+    design: GyroPendulum, W: Float[Array, "*W"] | ScalarLike, earth: Earth | None = None
+) -> TransferFunction:
+    """Frequency response of Magnus (1966) eq. (17) at signed angular frequency
+    `W` [rad/s] (positive: anticlockwise circular polarisation, $e^{+iWt}$).
+
+    The numerator vanishes at $W = -H_0/(m z_M R - A)$: tuning condition (25)
+    puts this zero on the pole $\\omega_\\nu$ (pole-zero cancellation).
+
+    **Returns:** a `TransferFunction` (real-valued in this undamped model,
+    stored as complex128 for uniform use) [rad/(m/s^2)].
+    """
+    ensure_x64()
+    earth = Earth() if earth is None else earth
+    W = jnp.asarray(W, dtype=jnp.float64)
+    A, H0, R = design.A, design.H0, earth.R
+    k = stiffness(design, earth)
+    pend = design.m * design.z_M - A / R
+    P = k + H0 * W - A * W**2
+    W_safe = jnp.where(W != 0, W, 1.0)
+    vel = jnp.where(W != 0, H0 / (R * k * W_safe), jnp.where(H0 == 0, 0.0, jnp.inf))
+    acc = (pend * k - H0 * (H0 - A * W) / R) / (k * P)
+    return TransferFunction(
+        total=jax.lax.complex(vel + acc, jnp.zeros_like(W)),
+        velocity=jax.lax.complex(vel, jnp.zeros_like(W)),
+        acceleration=jax.lax.complex(acc, jnp.zeros_like(W)),
+    )
+
+
+def band_acceleration_variances(
+    design: GyroPendulum,
+    spectrum,
+    earth: Earth | None = None,
+    *,
+    n: int = 32,
+) -> dict[str, Scalar]:
+    """Variance of the acceleration-induced deviation under a stationary
+    acceleration spectrum, band by band,
+    $\\sigma_b^2 = \\int |G_{acc}(W)|^2 S_b(W)\\,dW$ [rad^2] (Magnus (1966),
+    the acceleration terms of (24) in the frequency domain).
+
+    **Arguments:**
+
+    - `design`: the gyro-pendulum.
+    - `spectrum`: an `AbstractSpectrum`; a `MixedSpectrum` is integrated band by
+        band on each band's own Gauss-Legendre panels (in ln|W|, both senses).
+    - `n`: Gauss-Legendre nodes per panel (static).
+
+    **Returns:** dict band name -> variance [rad^2].
+
+    The model is undamped: a pole of $G_{acc}$ (nutation $\\omega_1$ or
+    precession $\\omega_2$, unless cancelled by tuning) inside a band's support
+    makes its true integral infinite; the quadrature then returns a large,
+    node-dependent number. `poles_in_band` tells when that is the case.
+    """
+    nodes = spectrum.quadrature_nodes(n)
+    bands = getattr(spectrum, "bands", None)
+    out = {}
+    for name, (W, w) in nodes.items():
+        S = bands[name].psd(W) if bands is not None else spectrum.psd(W)
+        G = transfer_function(design, W, earth).acceleration
+        out[name] = jnp.sum(w * S * jnp.abs(G) ** 2)
+    return out
+
+
+def acceleration_variance(
+    design: GyroPendulum, spectrum, earth: Earth | None = None, *, n: int = 32
+) -> Scalar:
+    """Total variance of the acceleration-induced deviation [rad^2]: the sum of
+    `band_acceleration_variances` over the bands."""
+    v = band_acceleration_variances(design, spectrum, earth, n=n)
+    return sum(v.values(), jnp.zeros(()))
+
+
+# --- time domain -----------------------------------------------------------
+
+
+class LinearSolution(eqx.Module):
+    """Solution of (17) at the save times.
+
+    **Fields:**
+
+    - `ts`: times [s].
+    - `d`: complex deviation $d = e - n$ in the transported frame [rad].
+    - `d_dot`: its rate [rad/s].
+    - `d_east_north`: $d$ in geographic axes, $d_E + i d_N$ [rad].
+    - `velocity_term`: $iH_0 v/(Rk)$ of (24) (Earth-rate and speed error) [rad].
+    - `free_term`: the free nutation and precession set by the initial state,
+        $d^*_{10}e^{i\\omega_1 t} + d^*_{20}e^{i\\omega_2 t}$, eq. (23)/(24) [rad].
+    - `acceleration_term`: acceleration-induced deviation, the rest [rad].
+    - `max_speed_ratio`: $\\max|v|/\\sqrt{gR}$ over the save times [-].
+    - `max_deviation`: $\\max|d|$ [rad].
+    - `result`: the diffrax result (success or why not).
+    - `stats`: diffrax statistics (number of steps, ...).
+    """
+
+    ts: Float[Array, " times"]
+    d: Complex[Array, " times"]
+    d_dot: Complex[Array, " times"]
+    d_east_north: Complex[Array, " times"]
+    velocity_term: Complex[Array, " times"]
+    free_term: Complex[Array, " times"]
+    acceleration_term: Complex[Array, " times"]
+    max_speed_ratio: Scalar
+    max_deviation: Scalar
+    result: diffrax.RESULTS
+    stats: dict
+
+    @property
+    def within_linear_range(self):
+        """Whether $|d|$ and $|v|/\\sqrt{gR}$ stayed in the documented range."""
+        return (self.max_deviation <= MAX_LINEAR_DEVIATION) & (
+            self.max_speed_ratio <= MAX_SPEED_RATIO
+        )
+
+
+def quasi_steady_state(
+    design: GyroPendulum, motion: AbstractMotion, t0: ScalarLike = 0.0
+) -> tuple[Complex[Array, ""], Complex[Array, ""]]:
+    """Initial state with no free oscillation, eq. (23) with $d^*_{10} = d^*_{20} = 0$:
+    $d(t_0) = iH_0 v_0/(Rk)$, $\\dot d(t_0) = 0$ (transported frame) [rad, rad/s].
+
+    Starting here, (24) holds with only the velocity and acceleration terms: no
+    spurious Schuler (precession) or nutation oscillation is excited at $t_0$.
+    """
+    earth = motion.earth
+    hk = motion.horizontal(t0)
+    k = stiffness(design, earth)
+    d0 = 1j * _c(design.H0 / (earth.R * k)) * hk.v
+    return d0, jnp.zeros_like(d0)
+
+
+def _c(x):
+    """Real float64 -> complex128, explicitly (strict dtype promotion)."""
+    x = jnp.asarray(x)
+    return jax.lax.complex(x, jnp.zeros_like(x))
+
+
+def _cis(phase):
+    """$e^{i\\phi}$ for a real phase."""
+    return jax.lax.complex(jnp.cos(phase), jnp.sin(phase))
+
+
+def _modal_amplitudes(d0, d0_dot, w1, w2):
+    """$d_{10}$, $d_{20}$ of (20)-(22) from $d(0) = d_{10} + d_{20}$,
+    $\\dot d(0) = i\\omega_1 d_{10} + i\\omega_2 d_{20}$."""
+    inv = _c(1 / (w1 - w2))
+    d10 = (-1j * d0_dot - _c(w2) * d0) * inv
+    d20 = (_c(w1) * d0 + 1j * d0_dot) * inv
+    return d10, d20
+
+
+def _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2):
+    """$d^*_{10}$, $d^*_{20}$ of eq. (23) from the initial state."""
+    A, R, H0 = design.A, earth.R, design.H0
+    d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
+    s10 = d10 + 1j * _c(H0 / (A * R * w1 * (w2 - w1))) * v0
+    s20 = d20 + 1j * _c(H0 / (A * R * w2 * (w1 - w2))) * v0
+    return s10, s20
+
+
+def _require_stable(design, earth):
+    md = modes(design, earth)
+    # An unstable or neutral design has no bounded solution of (17); (23) needs
+    # w1 != w2 and w1 w2 != 0.
+    ok = md.stable & (md.omega_nutation != md.omega_precession) & (md.k != 0)
+    return md, ok
+
+
+def _east_north_kinematics(motion: AbstractMotion, t):
+    """Inertial horizontal $v$, $\\dot v$ of A as East + i North [m/s, m/s^2],
+    and the twist rate $w_z$ of the East/North axes [rad/s].
+
+    `motion.horizontal` gives the same in the transported frame, but through a
+    quadrature of $w_z$ for the angle $\\psi$ at every call; the solvers here
+    carry $\\psi$ along instead ($\\dot\\psi = -w_z$), which is exact and cheap.
+    """
+    r, v, a = motion.position(t), motion.velocity(t), motion.acceleration(t)
+    lat, lon = _latlon(r)
+    east, north = _east_north(lon, lat)
+    return (
+        jax.lax.complex(v @ east, v @ north),
+        jax.lax.complex(a @ east, a @ north),
+        motion.twist(t),
+    )
+
+
+def _has_own_horizontal(motion: AbstractMotion) -> bool:
+    """Whether the motion gives its transported-frame kinematics itself (a
+    closed form, e.g. `AtRest`, or user-supplied forcing): then use it."""
+    return type(motion).horizontal is not AbstractMotion.horizontal
+
+
+def _transported(motion: AbstractMotion, t, psi):
+    """$v$, $\\dot v$ in the transported frame and $\\dot\\psi$, given $\\psi(t)$."""
+    if _has_own_horizontal(motion):
+        hk = motion.horizontal(t)
+        return hk.v, hk.vdot, -hk.twist
+    v_en, a_en, wz = _east_north_kinematics(motion, t)
+    rot = _cis(-psi)  # East/North -> transported frame
+    return rot * v_en, rot * a_en, -wz
+
+
+class _Field(eqx.Module):
+    """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi)."""
+
+    design: GyroPendulum
+    motion: AbstractMotion
+
+    def __call__(self, t, y, args):
+        d = self.design
+        earth = self.motion.earth
+        A, H0, R = d.A, d.H0, earth.R
+        k = stiffness(d, earth)
+        v, vdot, psi_dot = _transported(self.motion, t, y[4])
+        f = _c(d.m * d.z_M - A / R) * vdot + 1j * _c(H0 / R) * v
+        dd = jax.lax.complex(y[0], y[1])
+        ddot = jax.lax.complex(y[2], y[3])
+        # A d'' = f + i H0 d' - k d, eq. (17).
+        dddot = (f + 1j * _c(H0) * ddot - _c(k) * dd) / _c(A)
+        return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
+
+
+def simulate_linear(
+    design: GyroPendulum,
+    motion: AbstractMotion,
+    t0: ScalarLike,
+    t1: ScalarLike,
+    *,
+    saveat: diffrax.SaveAt | None = None,
+    d0: complex | None = None,
+    d0_dot: complex | None = None,
+    solver: diffrax.AbstractSolver = diffrax.Tsit5(),
+    stepsize_controller: diffrax.AbstractStepSizeController = diffrax.PIDController(
+        rtol=1e-10, atol=1e-14
+    ),
+    dt0: ScalarLike | None = None,
+    adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
+    max_steps: int | None = 1_000_000,
+    throw: bool = True,
+    progress_meter: diffrax.AbstractProgressMeter = diffrax.NoProgressMeter(),
+) -> LinearSolution:
+    """Solve Magnus (1966) eq. (17) with diffrax for the motion of the suspension
+    point, in the non-twisting horizontal frame.
+
+    The state is $(\\Re d, \\Im d, \\Re\\dot d, \\Im\\dot d)$ (diffrax's complex
+    support is incomplete). Arguments after `t1` are diffrax's, with defaults
+    suited to (17); a fast gyro's nutation (hundreds of rad/s) sets the step
+    of any explicit solver.
+
+    **Arguments:**
+
+    - `design`: the gyro-pendulum; it must be stable (else an error).
+    - `motion`: the motion of the suspension point.
+    - `t0`, `t1`: time span [s].
+    - `saveat`: diffrax `SaveAt` (default: `t0` and `t1`).
+    - `d0`, `d0_dot`: initial deviation [rad] and rate [rad/s] in the transported
+        frame; default: `quasi_steady_state` (no free oscillation).
+    - `max_steps`, `throw`: as in diffrax. With `throw=False` a failure is
+        reported in `result` and the arrays are NaN; never a silent success.
+
+    **Returns:** a `LinearSolution`. Outside the linear range (see
+    `MAX_LINEAR_DEVIATION`, `MAX_SPEED_RATIO`) a `LinearModelWarning` is issued
+    when called eagerly, and `within_linear_range` is false.
+    """
+    ensure_x64()
+    out = _simulate_linear(
+        design,
+        motion,
+        t0,
+        t1,
+        saveat=saveat,
+        d0=d0,
+        d0_dot=d0_dot,
+        solver=solver,
+        stepsize_controller=stepsize_controller,
+        dt0=dt0,
+        adjoint=adjoint,
+        max_steps=max_steps,
+        throw=throw,
+        progress_meter=progress_meter,
+    )
+    _warn_if_outside(out)
+    return out
+
+
+@eqx.filter_jit
+def _simulate_linear(
+    design,
+    motion,
+    t0,
+    t1,
+    *,
+    saveat,
+    d0,
+    d0_dot,
+    solver,
+    stepsize_controller,
+    dt0,
+    adjoint,
+    max_steps,
+    throw,
+    progress_meter,
+):
+    earth = motion.earth
+    md, ok = _require_stable(design, earth)
+    A = eqx.error_if(
+        design.A,
+        ~ok,
+        "`design` is not stable (H0^2 + 4 A k < 0, or k <= 0 for H0 = 0): the "
+        "linear model (17) has no bounded solution. Check z_M and H0.",
+    )
+    design = eqx.tree_at(lambda d: d.A, design, A)
+    t0 = jnp.asarray(t0, dtype=jnp.float64)
+    t1 = jnp.asarray(t1, dtype=jnp.float64)
+    if saveat is None:
+        saveat = diffrax.SaveAt(t0=True, t1=True)
+    qd0, qd0_dot = quasi_steady_state(design, motion, t0)
+    d0 = qd0 if d0 is None else jnp.asarray(d0, dtype=jnp.complex128)
+    d0_dot = qd0_dot if d0_dot is None else jnp.asarray(d0_dot, dtype=jnp.complex128)
+    psi0 = motion.horizontal(t0).psi if _has_own_horizontal(motion) else motion.psi(t0)
+    y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
+    if dt0 is None:
+        # A fraction of the fastest natural period.
+        w_max = jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
+        dt0 = 0.05 / w_max
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(_Field(design, motion)),
+        solver,
+        t0,
+        t1,
+        dt0,
+        y0,
+        saveat=saveat,
+        stepsize_controller=stepsize_controller,
+        adjoint=adjoint,
+        max_steps=max_steps,
+        throw=throw,
+        progress_meter=progress_meter,
+    )
+    ys = jnp.where(sol.result == diffrax.RESULTS.successful, sol.ys, jnp.nan)
+    d = jax.lax.complex(ys[:, 0], ys[:, 1])
+    d_dot = jax.lax.complex(ys[:, 2], ys[:, 3])
+    out = _assemble(design, motion, sol.ts, d, d_dot, d0, d0_dot, t0, md)
+    return eqx.tree_at(lambda s: (s.result, s.stats), out, (sol.result, sol.stats))
+
+
+def _assemble(design, motion, ts, d, d_dot, d0, d0_dot, t0, md):
+    earth = motion.earth
+    hks = jax.vmap(motion.horizontal)(ts)
+    k = md.k
+    vel = 1j * _c(design.H0 / (earth.R * k)) * hks.v
+    w1, w2 = md.omega_nutation, md.omega_precession
+    v0 = motion.horizontal(t0).v
+    s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
+    tau = ts - t0
+    free = s10 * _cis(w1 * tau) + s20 * _cis(w2 * tau)
+    speed = jax.vmap(lambda t: jnp.linalg.norm(motion.velocity(t)))(ts)
+    return LinearSolution(
+        ts=ts,
+        d=d,
+        d_dot=d_dot,
+        d_east_north=_cis(hks.psi) * d,
+        velocity_term=vel,
+        free_term=free,
+        acceleration_term=d - vel - free,
+        max_speed_ratio=jnp.max(speed) / earth.orbital_speed,
+        max_deviation=jnp.max(jnp.abs(d)),
+        result=diffrax.RESULTS.successful,
+        stats={},
+    )
+
+
+def _warn_if_outside(sol: LinearSolution) -> None:
+    """Warn (eagerly only: under jit the flags stay in the result)."""
+    if isinstance(sol.max_deviation, jax.core.Tracer):
+        return
+    if bool(sol.max_deviation > MAX_LINEAR_DEVIATION):
+        warnings.warn(
+            f"the deviation reached {float(sol.max_deviation):.3g} rad, above "
+            f"the linear model's validity range ({MAX_LINEAR_DEVIATION} rad): "
+            "use the nonlinear model (8) (`simulate_nonlinear`).",
+            LinearModelWarning,
+            stacklevel=3,
+        )
+    if bool(sol.max_speed_ratio > MAX_SPEED_RATIO):
+        warnings.warn(
+            f"|v|/sqrt(gR) reached {float(sol.max_speed_ratio):.3g}, above "
+            f"{MAX_SPEED_RATIO}: (17) assumes |v| << sqrt(gR); use the "
+            "nonlinear model (8) (`simulate_nonlinear`).",
+            LinearModelWarning,
+            stacklevel=3,
+        )
+
+
+# --- closed form (22)/(24) --------------------------------------------------
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+class ClosedFormSolution(eqx.Module):
+    """The general solution of (17) by quadrature, Magnus (1966), (22)-(24).
+
+    **Fields:** `ts` [s]; `d` (eq. (22)) [rad]; and the terms of (24), whose sum
+    equals `d` when $v\\cdot n = 0$ (no heave): `free_term`, `velocity_term`,
+    `acceleration_term_1` (nutation bracket $m z_M - A/R + H_0/(R\\omega_1)$),
+    `acceleration_term_2` (precession bracket, zero at the $\\nu = 2$ tuning),
+    and `acceleration_term` = their sum [rad].
+    """
+
+    ts: Float[Array, " times"]
+    d: Complex[Array, " times"]
+    free_term: Complex[Array, " times"]
+    velocity_term: Complex[Array, " times"]
+    acceleration_term_1: Complex[Array, " times"]
+    acceleration_term_2: Complex[Array, " times"]
+    acceleration_term: Complex[Array, " times"]
+
+
+def default_panels(design, motion, ts, earth=None, resolution=math.pi / 2) -> int:
+    """Gauss-Legendre panels per save interval so that each panel spans at most
+    `resolution` rad of the fastest mode (eager helper; needs concrete values)."""
+    earth = motion.earth if earth is None else earth
+    md = modes(design, earth)
+    w = max(abs(float(md.omega_nutation)), abs(float(md.omega_precession)))
+    dt = float(np.max(np.diff(np.asarray(ts))))
+    return max(4, int(math.ceil(dt * w / resolution)))
+
+
+def _psi_at_nodes(motion, t0, lo, hi, nodes):
+    """$\\psi$ at the quadrature nodes, $\\psi(t_0) - \\int_{t_0}^{t} w_z$: panel
+    integrals of $w_z$ by Gauss-Legendre, accumulated, plus a nested rule from
+    each panel's start to each node (twist varies on the motion's time scale,
+    far slower than the panels)."""
+    x, w = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
+    twist = jax.vmap(motion.twist)
+    lo_f, hi_f = lo.reshape(-1), hi.reshape(-1)
+    half = (hi_f - lo_f) / 2
+    mid = (hi_f + lo_f) / 2
+    per_panel = half * jnp.sum(
+        w[None, :]
+        * twist((mid[:, None] + half[:, None] * x[None, :]).reshape(-1)).reshape(-1, 8),
+        axis=1,
+    )
+    start = jnp.concatenate([jnp.zeros((1,)), jnp.cumsum(per_panel)[:-1]])
+    tn = nodes.reshape(-1, 8)
+    # Nested rule on [lo, t_node] for each of the 8 nodes of each panel.
+    h2 = (tn - lo_f[:, None]) / 2
+    sub = (lo_f[:, None] + h2)[..., None] + h2[..., None] * x[None, None, :]
+    part = h2 * jnp.sum(
+        w[None, None, :] * twist(sub.reshape(-1)).reshape(sub.shape), axis=-1
+    )
+    return motion.psi(t0) - (start[:, None] + part)
+
+
+def linear_closed_form(
+    design: GyroPendulum,
+    motion: AbstractMotion,
+    ts: Float[Array, " times"],
+    *,
+    d0: complex | None = None,
+    d0_dot: complex | None = None,
+    panels: int | None = None,
+) -> ClosedFormSolution:
+    """The general solution (22) of Magnus (1966) eq. (17), and its split (24),
+    by composite 8-point Gauss-Legendre quadrature of the forcing.
+
+    $d = e^{i\\omega_1 t}[d_{10} + \\frac{i}{A(\\omega_2 - \\omega_1)}\\int_0^t f e^{-i\\omega_1\\tau}d\\tau]
+    + e^{i\\omega_2 t}[d_{20} + \\frac{i}{A(\\omega_1 - \\omega_2)}\\int_0^t f e^{-i\\omega_2\\tau}d\\tau]$.
+
+    **Arguments:**
+
+    - `ts`: increasing save times [s]; `ts[0]` is the initial time.
+    - `d0`, `d0_dot`: initial state (default: `quasi_steady_state`).
+    - `panels`: quadrature panels per save interval (static). Default: enough
+        for a quarter period of the fastest mode per panel (`default_panels`),
+        which needs concrete (not traced) design and times; pass it under
+        `jit`/`vmap`. Also resolve the motion's own time scales (e.g. roll).
+
+    **Returns:** a `ClosedFormSolution`.
+    """
+    ensure_x64()
+    ts = jnp.asarray(ts, dtype=jnp.float64)
+    if panels is None:
+        panels = default_panels(design, motion, ts)
+    return _linear_closed_form(design, motion, ts, d0, d0_dot, panels)
+
+
+@eqx.filter_jit
+def _linear_closed_form(design, motion, ts, d0, d0_dot, panels):
+    earth = motion.earth
+    md, ok = _require_stable(design, earth)
+    A = eqx.error_if(
+        design.A, ~ok, "`design` is not stable: (17) has no bounded solution."
+    )
+    design = eqx.tree_at(lambda d: d.A, design, A)
+    w1, w2 = md.omega_nutation, md.omega_precession
+    R, H0 = earth.R, design.H0
+    t0 = ts[0]
+    qd0, qd0_dot = quasi_steady_state(design, motion, t0)
+    d0 = qd0 if d0 is None else jnp.asarray(d0, dtype=jnp.complex128)
+    d0_dot = qd0_dot if d0_dot is None else jnp.asarray(d0_dot, dtype=jnp.complex128)
+
+    # Nodes: (intervals, panels, 8).
+    a, b = ts[:-1], ts[1:]
+    frac = jnp.arange(panels + 1, dtype=jnp.float64) / panels
+    edges = a[:, None] + (b - a)[:, None] * frac[None, :]
+    lo, hi = edges[:, :-1], edges[:, 1:]
+    half = (hi - lo) / 2
+    nodes = (lo + hi)[..., None] / 2 + half[..., None] * jnp.asarray(_GL_X)[
+        None, None, :
+    ]
+    wts = half[..., None] * jnp.asarray(_GL_W)[None, None, :]
+    flat = nodes.reshape(-1)
+    if _has_own_horizontal(motion):
+        hks = jax.vmap(motion.horizontal)(flat)
+        v, vdot = hks.v.reshape(nodes.shape), hks.vdot.reshape(nodes.shape)
+    else:
+        v_en, a_en, _ = jax.vmap(lambda t: _east_north_kinematics(motion, t))(flat)
+        rot = _cis(-_psi_at_nodes(motion, t0, lo, hi, nodes).reshape(-1))
+        vdot = (rot * a_en).reshape(nodes.shape)
+        v = (rot * v_en).reshape(nodes.shape)
+    pend = design.m * design.z_M - design.A / R
+    f = _c(pend) * vdot + 1j * _c(H0 / R) * v
+    tau = nodes - t0
+
+    def cumulative(g, w):
+        # integral_0^{ts[j]} g(tau) e^{-i w tau} dtau, j = 0..n-1; the phase is
+        # taken relative to t0 so |e^{-i w tau}| = 1 with no growth.
+        per = jnp.sum(_c(wts) * g * _cis(-w * tau), axis=(1, 2))
+        return jnp.concatenate([jnp.zeros((1,), per.dtype), jnp.cumsum(per)])
+
+    T = ts - t0
+    e1, e2 = _cis(w1 * T), _cis(w2 * T)
+    Af = design.A
+    d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
+    d = e1 * (d10 + 1j * _c(1 / (Af * (w2 - w1))) * cumulative(f, w1)) + e2 * (
+        d20 + 1j * _c(1 / (Af * (w1 - w2))) * cumulative(f, w2)
+    )
+    # (24): integrate the velocity part by parts (valid when d(v)/dt = vdot in
+    # the transported frame, i.e. v.n = 0).
+    hk_s = jax.vmap(motion.horizontal)(ts)
+    v0 = hk_s.v[0]
+    s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
+    free = s10 * e1 + s20 * e2
+    vel = -1j * _c(H0 / (Af * R * w1 * w2)) * hk_s.v
+    B1 = pend + H0 / (R * w1)
+    B2 = pend + H0 / (R * w2)
+    acc1 = 1j * e1 * _c(B1 / (Af * (w2 - w1))) * cumulative(vdot, w1)
+    acc2 = 1j * e2 * _c(B2 / (Af * (w1 - w2))) * cumulative(vdot, w2)
+    return ClosedFormSolution(
+        ts=ts,
+        d=d,
+        free_term=free,
+        velocity_term=vel,
+        acceleration_term_1=acc1,
+        acceleration_term_2=acc2,
+        acceleration_term=acc1 + acc2,
+    )
+
+
+__all__ = [
+    "ClosedFormSolution",
+    "LinearModelWarning",
+    "LinearSolution",
+    "MAX_LINEAR_DEVIATION",
+    "MAX_SPEED_RATIO",
+    "TransferFunction",
+    "acceleration_variance",
+    "band_acceleration_variances",
+    "default_panels",
+    "linear_closed_form",
+    "quasi_steady_state",
+    "simulate_linear",
+    "transfer_function",
+]
