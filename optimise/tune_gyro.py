@@ -1,96 +1,360 @@
-"""The main job: tune a gyro vertical with optax (run: `python optimise/tune_gyro.py`).
+"""The main job: optimise a gyro vertical against a mixed ship spectrum.
 
-Foundation version: finds the Schuler tuning z_M of the default floated gyro
-vertical by gradient descent on the precession tuning condition, Magnus (1966)
-eq. (25) for nu = 2, and checks it against the exact root of the cubic.
+Run from the repository root: `python optimise/tune_gyro.py` (no arguments
+needed; `--help` lists the options). It tunes the centre-of-mass distance z_M
+and the rotor's angular momentum H0 of a floated gyro vertical with optax,
+minimising the mean-square acceleration-induced deviation (Magnus 1966, the
+acceleration terms of (24)) over a 4-hour horizon under the default ship
+spectrum (manoeuvres, roll, vibration), and compares the optimum with the
+classical Schuler tunings. It shows progress, checkpoints (and resumes after an
+interruption), and writes `results.json` and three figures atomically into the
+output folder.
 """
 
 import argparse
-import json
+import math
 import os
 import sys
-import tempfile
+import time
 
 import jax
 
-# Physics in float64: z_M is tens of micrometres (README, float64 policy).
+# Physics in float64: z_M is tens of micrometres, deviations micro-radians.
 jax.config.update("jax_enable_x64", True)
 
+import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
-import optax  # noqa: E402
-from tqdm import tqdm  # noqa: E402
+import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
+from schuler_jax._linear import transfer_function  # noqa: E402
+from schuler_jax._objectives import DesignSpace, FrequencyObjective  # noqa: E402
+from schuler_jax._optimise import atomic_write_json, optimise  # noqa: E402
+from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum  # noqa: E402
+
+ARCSEC = math.pi / (180 * 3600)
+_bands = eqx.filter_jit(lambda objective, design: objective.bands(design))
+_rms = eqx.filter_jit(lambda objective, design: objective.rms(design))
 
 
-def default_design() -> sj.GyroPendulum:
-    """A floated gyro vertical: 2 kg, rotor C_R = 1e-3 kg m^2 at 24 000 rpm."""
+def default_design(z_M: float = 1.0e-4) -> sj.GyroPendulum:
+    """A floated gyro vertical: 2 kg; rotor C_R = 1e-3 kg m^2 at 24 000 rpm
+    (H0 = 2.51 kg m^2/s, nutation period 10 ms); housing A = 2.5e-3 kg m^2."""
     return sj.GyroPendulum.from_rotor(
         rotor_mass=1.2,
         rotor_A=1.5e-3,
         rotor_C=1e-3,
-        spin=2 * jnp.pi * 400.0,
+        spin=2 * math.pi * 400.0,
         housing_mass=0.8,
         housing_A=2.5e-3,
         housing_C=0.5e-3,
-        z_M=1e-5,
+        z_M=z_M,
+    )
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(
+        prog="python optimise/tune_gyro.py",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument(
+        "--bands",
+        default="manoeuvre,roll,vibration",
+        help="spectrum bands to include, comma-separated (%(default)s)",
+    )
+    p.add_argument(
+        "--weights",
+        default="",
+        help="band weights, e.g. 'manoeuvre=1,roll=10' (default: all 1)",
+    )
+    p.add_argument(
+        "--horizon-h",
+        type=float,
+        default=4.0,
+        help="averaging horizon [h] (%(default)s)",
+    )
+    p.add_argument(
+        "--model",
+        choices=("linear",),
+        default="linear",
+        help="model the objective uses: the linear (17) frequency-domain objective "
+        "(the nonlinear model is validated against it; see notebooks/03)",
+    )
+    p.add_argument("--optimiser", choices=("lbfgs", "adam"), default="lbfgs")
+    p.add_argument(
+        "--steps", type=int, default=40, help="optimiser steps (%(default)s)"
+    )
+    p.add_argument("--lr", type=float, default=0.05, help="Adam learning rate")
+    p.add_argument(
+        "--z0", type=float, default=1.0e-4, help="initial z_M [m] (%(default)s)"
+    )
+    p.add_argument(
+        "--h0-bounds",
+        default="0.5,10",
+        help="bounds on H0 [kg m^2/s] (rotor spin 500-10000 rad/s) (%(default)s)",
+    )
+    p.add_argument(
+        "--z-ratio-bounds",
+        default="0.01,100",
+        help="bounds on z_M relative to the fast-gyro tuning (26) (%(default)s)",
+    )
+    p.add_argument(
+        "--grid", type=int, default=31, help="landscape grid size (%(default)s)"
+    )
+    p.add_argument("--out", default="results/tune_gyro", help="output folder")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint")
+    return p.parse_args(argv)
+
+
+def _pair(s, name):
+    try:
+        lo, hi = (float(x) for x in s.split(","))
+    except ValueError:
+        raise SystemExit(f"--{name} must be 'lower,upper', got {s!r}") from None
+    return lo, hi
+
+
+def build_problem(args):
+    full = default_ship_spectrum()
+    names = [b.strip() for b in args.bands.split(",") if b.strip()]
+    unknown = [b for b in names if b not in full.bands]
+    if not names or unknown:
+        raise ValueError(
+            f"`--bands`: unknown {unknown}; choose from {list(full.bands)}."
+        )
+    spectrum = MixedSpectrum({b: full.bands[b] for b in names})
+    weights = {b: 1.0 for b in names}
+    for item in filter(None, args.weights.split(",")):
+        k, _, v = item.partition("=")
+        weights[k.strip()] = float(v)
+    objective = FrequencyObjective(spectrum, weights, horizon=args.horizon_h * 3600.0)
+    base = default_design(args.z0)
+    # z_M is optimised relative to the fast-gyro tuning (26), |H0|/(m sqrt(gR)):
+    # in these coordinates the narrow Schuler valley is nearly straight.
+    space = DesignSpace(
+        base,
+        {
+            "z_M/z_26": _pair(args.z_ratio_bounds, "z-ratio-bounds"),
+            "H0": _pair(args.h0_bounds, "h0-bounds"),
+        },
+        earth=objective.earth,
+    )
+    return objective, space, base
+
+
+def describe(name, design, objective, earth):
+    md = sj.modes(design, earth)
+    bands = {k: float(jnp.sqrt(v)) for k, v in _bands(objective, design).items()}
+    return {
+        "design": name,
+        "z_M_m": float(design.z_M),
+        "H0_kgm2_s": float(design.H0),
+        "period_nutation_s": float(md.period_nutation),
+        "period_precession_min": float(md.period_precession) / 60,
+        "rms_by_band_arcsec": {k: v / ARCSEC for k, v in bands.items()},
+        "rms_total_arcsec": float(_rms(objective, design)) / ARCSEC,
+    }
+
+
+def print_table(rows, bands):
+    head = (
+        f"{'design':<22}{'z_M [um]':>12}{'H0 [kg m2/s]':>14}{'T_nut [ms]':>11}"
+        f"{'T_prec [min]':>13}"
+        + "".join(f"{b + ' [as]':>16}" for b in bands)
+        + f"{'total [as]':>13}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(
+            f"{r['design']:<22}{r['z_M_m'] * 1e6:>12.6f}{r['H0_kgm2_s']:>14.5f}"
+            f"{r['period_nutation_s'] * 1e3:>11.4f}{r['period_precession_min']:>13.3f}"
+            + "".join(f"{r['rms_by_band_arcsec'][b]:>16.6g}" for b in bands)
+            + f"{r['rms_total_arcsec']:>13.6g}"
+        )
+    print(
+        "(rms of the acceleration-induced deviation over the horizon; 1 as = 4.85 urad)"
     )
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=400, help="optax steps (%(default)s)")
-    p.add_argument(
-        "--lr", type=float, default=0.05, help="initial Adam step on log z_M"
-    )
-    p.add_argument("--out", default="results", help="output folder (%(default)s)")
-    args = p.parse_args(argv)
-
-    design = default_design()
-    earth = sj.Earth()
-
-    def loss(log_z):
-        # (25) as a balance of two positive terms, m z_M - A/R = -H0/(R w2),
-        # compared in logs: a smooth bowl in log z_M around the tuned design.
-        d = design.replace(z_M=jnp.exp(log_z))
-        w2 = sj.modes(d, earth).omega_precession
-        lhs = d.m * d.z_M - d.A / earth.R
-        return (jnp.log(lhs) - jnp.log(-d.H0 / (earth.R * w2))) ** 2
-
-    # Large steps to cross decades of z_M, then decay to settle in the valley.
-    opt = optax.adam(optax.cosine_decay_schedule(args.lr, args.steps, alpha=1e-4))
-    log_z = jnp.log(design.z_M)
-    state = opt.init(log_z)
-    step = jax.jit(
-        lambda x, s: (lambda lv, g: (*opt.update(g, s), lv))(
-            *jax.value_and_grad(loss)(x)
-        )
-    )
-    for _ in tqdm(range(args.steps), desc="optax (Adam on log z_M)", file=sys.stderr):
-        upd, state, _ = step(log_z, state)
-        log_z = optax.apply_updates(log_z, upd)
-
-    exact = sj.tuning(design, earth)
-    z_opt = float(jnp.exp(log_z))
-    rows = {
-        "initial": float(design.z_M),
-        "optax": z_opt,
-        "exact nu=2 root": float(exact.z_M_nu2),
-        "fast gyro (26)": float(exact.z_M_fast_gyro),
-        "body pendulum (11)": float(exact.z_M_body),
-    }
-    print(f"{'design':<20} {'z_M [um]':>14}")
-    for k, v in rows.items():
-        print(f"{k:<20} {v * 1e6:>14.8f}")
-    print(
-        f"relative difference optax vs exact: {abs(z_opt / rows['exact nu=2 root'] - 1):.2e}"
-    )
+    args = parse(argv)
+    t_start = time.time()
+    try:
+        objective, space, base = build_problem(args)
+    except ValueError as err:
+        print(f"tune_gyro: error: {err}", file=sys.stderr)
+        return 2
+    earth = objective.earth
     os.makedirs(args.out, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".json.tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(rows, f, indent=2)
-    os.replace(tmp, os.path.join(args.out, "tune_gyro.json"))
+
+    # Optimise log-objective in log-parameters: the objective spans decades and
+    # the Schuler valley is narrow; L-BFGS's curvature model follows it.
+    def loss(theta):
+        return jnp.log(objective(space.to_design(theta)))
+
+    ckpt = os.path.join(args.out, "checkpoint.eqx")
+    if args.fresh and os.path.exists(ckpt):
+        os.remove(ckpt)
+    config = {
+        k: v
+        for k, v in vars(args).items()
+        if k not in ("out", "no_figures", "fresh", "grid")
+    }
+    res = optimise(
+        loss,
+        space.from_design(base),
+        optimiser=args.optimiser,
+        steps=args.steps,
+        learning_rate=args.lr,
+        checkpoint=ckpt,
+        config=config,
+    )
+    best = space.to_design(res.theta)
+    path = jax.vmap(space.to_design)(res.path)
+
+    tn = sj.tuning(base, earth)
+    schuler = base.replace(z_M=tn.z_M_nu2)
+    fast = base.replace(z_M=tn.z_M_fast_gyro)
+    tn_best = sj.tuning(best, earth)
+    rows = [
+        describe("initial", base, objective, earth),
+        describe("Schuler exact nu=2", schuler, objective, earth),
+        describe("fast gyro (26)", fast, objective, earth),
+        describe("optax optimum", best, objective, earth),
+    ]
+    print()
+    print_table(rows, list(objective.spectrum.bands))
+    rel = float(best.z_M / tn_best.z_M_nu2 - 1)
+    print(
+        f"\noptimum z_M vs the exact nu=2 tuning at its own H0: {rel:+.3e} relative; "
+        f"{res.steps} steps, {time.time() - t_start:.1f} s"
+    )
+    results = {
+        "rows": rows,
+        "optimum_vs_nu2_relative": rel,
+        "steps": res.steps,
+        "resumed_from_step": res.resumed_from,
+        "loss_path": np.asarray(res.values).tolist(),
+        "path_z_M_m": np.asarray(path.z_M).tolist(),
+        "path_H0_kgm2_s": np.asarray(path.H0).tolist(),
+        "config": config,
+    }
+    atomic_write_json(os.path.join(args.out, "results.json"), results)
+    if not args.no_figures:
+        figures(args, objective, space, base, best, schuler, path, earth)
+    print(
+        f"wrote {args.out}/results.json" + ("" if args.no_figures else " and figures")
+    )
     return 0
+
+
+def _save(fig, path):
+    # Atomic: render to a temp name in the same folder, then rename.
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp, dpi=130, bbox_inches="tight")
+    os.replace(tmp, path)
+
+
+def figures(args, objective, space, base, best, schuler, path, earth):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    # 1. Landscape over (z_M, H0) with the optimiser path and the tuning curves.
+    H = np.geomspace(
+        float(jnp.exp(space.lower[1])), float(jnp.exp(space.upper[1])), args.grid
+    )
+    zs_nu2 = np.array([float(sj.tuning(base.replace(H0=h), earth).z_M_nu2) for h in H])
+    Z = np.geomspace(zs_nu2.min() / 3, zs_nu2.max() * 3, args.grid)
+
+    @jax.jit
+    def grid_rms(z, h):
+        d = eqx_replace(base, z, h)
+        return objective.rms(d)
+
+    vals = jax.vmap(jax.vmap(grid_rms, in_axes=(0, None)), in_axes=(None, 0))(
+        jnp.asarray(Z), jnp.asarray(H)
+    )
+    vals = np.asarray(vals) / ARCSEC
+    fig, ax = plt.subplots(figsize=(7, 5))
+    pc = ax.pcolormesh(Z * 1e6, H, vals, norm=LogNorm(), shading="auto", cmap="viridis")
+    fig.colorbar(pc, ax=ax, label="rms acceleration-induced deviation [arcsec]")
+    ax.plot(zs_nu2 * 1e6, H, "w-", lw=1.5, label="exact Schuler tuning (25), nu = 2")
+    ax.plot(
+        H / (float(base.m) * float(earth.orbital_speed)) * 1e6,
+        H,
+        "w:",
+        lw=1.2,
+        label="fast-gyro tuning (26)",
+    )
+    pz = np.asarray(path.z_M) * 1e6
+    ph = np.asarray(path.H0)
+    ax.plot(pz, ph, "r.-", ms=4, lw=1, label=f"optax {args.optimiser} path")
+    ax.plot(pz[-1], ph[-1], "r*", ms=14, label="optimum")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("centre-of-mass distance below suspension z_M [um]")
+    ax.set_ylabel("rotor angular momentum H0 [kg m^2/s]")
+    ax.set_title(
+        f"Objective landscape ({', '.join(objective.spectrum.bands)}; "
+        f"{args.horizon_h:g} h horizon)"
+    )
+    ax.legend(loc="lower right", fontsize=8)
+    _save(fig, os.path.join(args.out, "landscape.png"))
+    plt.close(fig)
+
+    # 2. Tuning curves z_M(H0).
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    tns = [sj.tuning(base.replace(H0=h), earth) for h in H]
+    ax.loglog(
+        H, [float(t.z_M_nu2) * 1e6 for t in tns], label="exact nu = 2 root of (25)"
+    )
+    ax.loglog(
+        H, [float(t.z_M_quadratic) * 1e6 for t in tns], "--", label="paper's quadratic"
+    )
+    ax.loglog(
+        H, [float(t.z_M_fast_gyro) * 1e6 for t in tns], ":", label="fast gyro (26)"
+    )
+    ax.axhline(
+        float(sj.body_pendulum_tuning(base, earth)) * 1e6,
+        color="k",
+        lw=0.8,
+        label="body pendulum (11), A/(mR)",
+    )
+    ax.plot(float(best.H0), float(best.z_M) * 1e6, "r*", ms=12, label="optax optimum")
+    ax.set_xlabel("rotor angular momentum H0 [kg m^2/s]")
+    ax.set_ylabel("tuned z_M [um]")
+    ax.set_title("Schuler tuning curves of the default gyro vertical")
+    ax.legend(fontsize=8)
+    _save(fig, os.path.join(args.out, "tuning_curves.png"))
+    plt.close(fig)
+
+    # 3. Bode: |G_acc| of the optimum vs the Schuler design, both senses.
+    periods = np.geomspace(1e-3, 3e4, 800)
+    W = 2 * np.pi / periods
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for d, name, c in (
+        (schuler, "Schuler nu = 2", "C0"),
+        (best, "optax optimum", "C3"),
+    ):
+        for sgn, ls in ((1, "-"), (-1, "--")):
+            g = np.abs(np.asarray(transfer_function(d, sgn * W, earth).acceleration))
+            sense = "anticlockwise (W > 0)" if sgn > 0 else "clockwise (W < 0)"
+            ax.loglog(periods, g / ARCSEC, ls, color=c, lw=1, label=f"{name}, {sense}")
+    ax.set_xlabel("period of the circular acceleration [s]")
+    ax.set_ylabel("|G_acc| [arcsec per m/s^2]")
+    ax.set_title("Acceleration transfer function, Magnus (1966) eq. (17)")
+    ax.legend(fontsize=7)
+    _save(fig, os.path.join(args.out, "bode.png"))
+    plt.close(fig)
+
+
+def eqx_replace(base, z, h):
+    return eqx.tree_at(lambda d: (d.z_M, d.H0), base, (z, h))
 
 
 if __name__ == "__main__":
