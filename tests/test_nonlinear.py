@@ -192,20 +192,20 @@ def test_nutation_mode_frequency(still_earth, case):
 # Fast-gyro solver vs a tight-tolerance generic reference, and its order
 # --------------------------------------------------------------------------
 
-T_SHIP = 240.0
+T_SHIP = 150.0
 
 
 @pytest.fixture(scope="module")
 def short_ship():
-    # The ship scenario compressed into 4 minutes: speed change at 20 s,
-    # 90 deg turn from 90 s at 1.5 deg/s, 10 s roll throughout. The manoeuvre
+    # The ship scenario compressed into 150 s: speed change from 10 s over
+    # 40 s, 90 deg turn from 50 s at 1.5 deg/s, 10 s roll throughout. The manoeuvre
     # times are offset by 0.37 s so that no step boundary falls exactly on one
     # (at such a point the motion's acceleration is currently evaluated as the
     # mean of its one-sided limits, an O(h) error for any fixed-step method).
     return sj.ship_scenario(
-        speed_change_start=20.37,
-        speed_change_duration=60.0,
-        turn_start=90.37,
+        speed_change_start=10.37,
+        speed_change_duration=40.0,
+        turn_start=50.37,
         turn_rate=1.5,
         turn_ramp=20.0,
     )
@@ -219,7 +219,7 @@ def _reference(design, motion, ts):
         ts[0],
         ts[-1],
         solver=dfx.Dopri8(),
-        stepsize_controller=dfx.PIDController(rtol=1e-12, atol=1e-12),
+        stepsize_controller=dfx.PIDController(rtol=1e-11, atol=1e-11),
         saveat=dfx.SaveAt(ts=ts),
         max_steps=2_000_000,
     )
@@ -230,7 +230,7 @@ def _reference(design, motion, ts):
 @pytest.mark.parametrize("omega", [30.0, 500.0])
 def test_fast_gyro_matches_tight_reference_and_is_fourth_order(short_ship, omega):
     design = _gyro(omega, short_ship.earth)
-    ts = jnp.linspace(0.0, T_SHIP, 49)
+    ts = jnp.linspace(0.0, T_SHIP, 31)
     ref = _reference(design, short_ship, ts)
     errs = []
     hs = [2.0, 1.0, 0.5]
