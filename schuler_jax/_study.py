@@ -866,6 +866,9 @@ def write_netcdf(ds, path) -> str:
             f.write(bytes(ds.to_netcdf(engine="scipy")))
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
