@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 import schuler_jax as sj  # noqa: E402
 from schuler_jax._linear import transfer_function  # noqa: E402
 from schuler_jax._objectives import DesignSpace, FrequencyObjective  # noqa: E402
-from schuler_jax._optimise import atomic_write_json, optimise  # noqa: E402
+from schuler_jax._optimise import LogObjective, atomic_write_json, optimise  # noqa: E402
 from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum  # noqa: E402
 
 ARCSEC = math.pi / (180 * 3600)
@@ -191,8 +191,7 @@ def main(argv=None) -> int:
 
     # Optimise log-objective in log-parameters: the objective spans decades and
     # the Schuler valley is narrow; L-BFGS's curvature model follows it.
-    def loss(theta):
-        return jnp.log(objective(space.to_design(theta)))
+    loss = LogObjective(objective, space)
 
     ckpt = os.path.join(args.out, "checkpoint.eqx")
     if args.fresh and os.path.exists(ckpt):

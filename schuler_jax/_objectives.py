@@ -11,16 +11,19 @@ $$a(t) = \\sum_{\\nu=1,2} c_\\nu\\,\\frac{e^{iWt} - e^{i\\omega_\\nu t}}{W - \\o
 the steady response $\\sum_\\nu c_\\nu/(W - \\omega_\\nu) = G_{acc}(W)$ plus the free
 nutation and precession the forcing itself excites. The model is undamped, so
 over an unbounded time a stationary spectrum with energy at $\\omega_2$ drives
-an unbounded error unless the design is tuned ($c_2 = 0$). The objective here is
-therefore the mean square over a finite horizon $T$ (a watch, a voyage leg),
-averaged over $[0, T]$:
+an unbounded error unless the design is tuned ($c_2 = 0$). The objective is
+therefore the mean square with an exponential memory of time constant $T$
+(weight $e^{-t/T}/T$ from the quasi-steady start), for which
+$E[e^{i\\alpha t}] = 1/(1 - i\\alpha T)$ and
 
-$$\\overline{|a|^2} = \\int S(W) \\sum_{\\nu\\mu} c_\\nu c_\\mu K_{\\nu\\mu}(W; T)\\,dW,$$
+$$\\overline{|a|^2} = \\int S(W) \\sum_{\\nu\\mu} c_\\nu c_\\mu K_{\\nu\\mu}(W; T)\\,dW,
+\\quad K_{\\nu\\nu} = \\frac{2T^2}{1 + \\Delta_\\nu^2T^2},$$
 
-with $K_{\\nu\\nu} = 2(1 - \\mathrm{sinc}\\,\\Delta_\\nu T)/\\Delta_\\nu^2$,
-$\\Re K_{12} = [1 - \\mathrm{sinc}\\,\\Delta_1T - \\mathrm{sinc}\\,\\Delta_2T + \\mathrm{sinc}(\\omega_1 - \\omega_2)T]/(\\Delta_1\\Delta_2)$,
-$\\Delta_\\nu = W - \\omega_\\nu$, $\\mathrm{sinc}\\,x = \\sin x/x$: finite and smooth
-for every stable design, so optimisers can cross the narrow Schuler valley.
+$\\Delta_\\nu = W - \\omega_\\nu$, and a cross term of the same rational kind: finite,
+smooth and free of oscillating ripple for every stable design (a boxcar window
+would add ripples $\\mathrm{sinc}((\\omega_1 - \\omega_2)T)$ whose derivatives,
+of order $T\\,\\partial\\omega_1/\\partial A$, swamp the gradient), so optimisers
+can cross the narrow Schuler valley.
 """
 
 import equinox as eqx
@@ -34,7 +37,7 @@ from ._earth import Earth, default_earth
 from ._validate import check, positive
 from ._x64 import ensure_x64
 
-# A default horizon of four hours: about three Schuler periods, a watch and a half.
+# Default memory of four hours: about three Schuler periods.
 DEFAULT_HORIZON = 4 * 3600.0
 
 
@@ -53,43 +56,31 @@ def modal_coefficients(design: GyroPendulum, earth: Earth | None = None):
     return w1, w2, b1 / (design.A * (w2 - w1)), b2 / (design.A * (w1 - w2))
 
 
-def _one_minus_sinc_over_sq(y):
-    """$(1 - \\sin y / y)/y^2$, without cancellation near $y = 0$ (-> 1/6)."""
-    small = jnp.abs(y) < 1e-2
-    ys = jnp.where(small, 1.0, y)
-    y2 = y * y
-    series = 1 / 6 - y2 / 120 + y2 * y2 / 5040
-    return jnp.where(small, series, (1 - jnp.sin(ys) / ys) / (ys * ys))
-
-
-def _sinc(y):
-    small = jnp.abs(y) < 1e-4
-    ys = jnp.where(small, 1.0, y)
-    return jnp.where(small, 1 - y * y / 6, jnp.sin(ys) / ys)
-
-
 def horizon_kernel(design: GyroPendulum, W, horizon: ScalarLike, earth=None):
-    """Time-averaged $|a|^2$ over $[0, T]$ per unit circular acceleration at `W`,
-    $\\sum_{\\nu\\mu} c_\\nu c_\\mu K_{\\nu\\mu}(W; T)$ [rad^2 per (m/s^2)^2] (module docstring).
-    As $T \\to \\infty$ it tends to $|G_{acc}|^2 + \\sum_\\nu (c_\\nu/\\Delta_\\nu)^2$ away
-    from the poles; as $T \\to 0$, to 0.
+    """Exponentially weighted mean of $|a|^2$ per unit circular acceleration at
+    `W`, $\\sum_{\\nu\\mu} c_\\nu c_\\mu K_{\\nu\\mu}(W; T)$ [rad^2 per (m/s^2)^2],
+    with memory `horizon` $T$ [s] (module docstring). As $T \\to \\infty$ it tends
+    to $|G_{acc}|^2 + \\sum_\\nu (c_\\nu/\\Delta_\\nu)^2$ away from the poles; as
+    $T \\to 0$, to $2T^2(c_1 + c_2)^2$.
     """
     w1, w2, c1, c2 = modal_coefficients(design, earth)
     T = jnp.asarray(horizon, dtype=jnp.float64)
     W = jnp.asarray(W, dtype=jnp.float64)
-    d1, d2 = W - w1, W - w2
-    k11 = 2 * T**2 * _one_minus_sinc_over_sq(d1 * T)
-    k22 = 2 * T**2 * _one_minus_sinc_over_sq(d2 * T)
-    # Cross term: the numerator vanishes with either Delta; split so that the
-    # small parts are computed directly.
-    num = (
-        (d1 * T) ** 2 * _one_minus_sinc_over_sq(d1 * T)
-        - _sinc(d2 * T)
-        + _sinc((w1 - w2) * T)
-    )
-    den = d1 * d2
-    den = jnp.where(den == 0, jnp.finfo(jnp.float64).tiny, den)
-    k12 = num / den
+    u1, u2 = (W - w1) * T, (W - w2) * T
+    DT = (w1 - w2) * T
+    k11 = 2 * T**2 / (1 + u1**2)
+    k22 = 2 * T**2 / (1 + u2**2)
+    # Re K12 = [1 - L(u1) - L(u2) + L(DT)] / (u1 u2 / T^2), L(x) = 1/(1 + x^2):
+    # the bracket vanishes with u1 and with u2. Written as u1 * (...) / u2, or
+    # symmetrically, whichever divides by the larger of |u1|, |u2|.
+    q = 1 + DT**2
+
+    def form(ua, ub, dt):
+        ub_safe = jnp.where(ub == 0, 1.0, ub)
+        return T**2 * (ua / (1 + ua**2) + (ua + 2 * dt) / (q * (1 + ub**2))) / ub_safe
+
+    use_a = jnp.abs(u2) >= jnp.abs(u1)
+    k12 = jnp.where(use_a, form(u1, u2, DT), form(u2, u1, -DT))
     return c1**2 * k11 + c2**2 * k22 + 2 * c1 * c2 * k12
 
 
@@ -107,8 +98,8 @@ def band_mean_squares(
 
     - `design`: a stable gyro-pendulum.
     - `spectrum`: a `MixedSpectrum` (integrated band by band).
-    - `horizon`: $T$ [s], the averaging window from a quasi-steady start (module
-        docstring); `None` gives the stationary variance $\\int |G_{acc}|^2 S$
+    - `horizon`: $T$ [s], the memory of the exponential average from a
+        quasi-steady start (module docstring); `None` gives the stationary variance $\\int |G_{acc}|^2 S$
         (infinite, in truth, when a band holds an uncancelled pole).
     - `n`: Gauss-Legendre nodes per panel (static). Panels are graded towards
         the design's poles (`pole_graded_nodes`), so resonance peaks of width

@@ -5,6 +5,7 @@ drives optax, shows progress, and writes an atomic checkpoint every few steps
 so an interrupted run resumes where it stopped and ends on the same design.
 """
 
+import functools
 import hashlib
 import json
 import os
@@ -38,6 +39,7 @@ class OptimisationResult(eqx.Module):
     resumed_from: int = eqx.field(static=True)
 
 
+@functools.lru_cache(maxsize=16)
 def make_optimiser(name: str, learning_rate: float = 0.05, steps: int = 100):
     """An optax optimiser by name: "lbfgs" (default of the programs: copes with
     the narrow Schuler valley through its curvature model) or "adam" (cosine
@@ -69,6 +71,35 @@ def atomic_write_json(path: str, obj) -> None:
     """Write JSON to `path` atomically (temp file in the same folder + rename):
     an interruption leaves the old file or none, never a half-written one."""
     _atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+@eqx.filter_jit
+def _value(loss, theta):
+    return loss(theta)
+
+
+@eqx.filter_jit
+def _step(loss, opt, theta, state):
+    value, grad = optax.value_and_grad_from_state(loss)(theta, state=state)
+    updates, state = opt.update(
+        grad, state, theta, value=value, grad=grad, value_fn=loss
+    )
+    return optax.apply_updates(theta, updates), state, value
+
+
+class LogObjective(eqx.Module):
+    """$\\theta \\mapsto \\log J(\\mathrm{space.to\\_design}(\\theta))$: the loss the
+    programs minimise (the objective spans decades; its log is well scaled).
+
+    **Arguments:** `objective` (design -> positive scalar, e.g.
+    `FrequencyObjective`), `space` (a `DesignSpace`).
+    """
+
+    objective: eqx.Module
+    space: eqx.Module
+
+    def __call__(self, theta):
+        return jnp.log(self.objective(self.space.to_design(theta)))
 
 
 def optimise(
@@ -103,18 +134,42 @@ def optimise(
     **Returns:** an `OptimisationResult`.
     """
     ensure_x64()
+    # optax's internal counters mix int32 and int64, which a caller's strict
+    # dtype promotion (as in this project's tests) would reject; the physics in
+    # `loss` is float64 throughout, so standard promotion is safe here.
+    with jax.numpy_dtype_promotion("standard"):
+        return _optimise(
+            loss,
+            theta0,
+            optimiser,
+            steps,
+            learning_rate,
+            checkpoint,
+            checkpoint_every,
+            config,
+            progress,
+            stop_after,
+        )
+
+
+def _optimise(
+    loss,
+    theta0,
+    optimiser,
+    steps,
+    learning_rate,
+    checkpoint,
+    checkpoint_every,
+    config,
+    progress,
+    stop_after,
+):
     theta0 = jnp.asarray(theta0, dtype=jnp.float64)
     opt = make_optimiser(optimiser, learning_rate, steps)
-    value_and_grad = optax.value_and_grad_from_state(loss)
-    loss_jit = jax.jit(loss)
-
-    @jax.jit
-    def step(theta, state):
-        value, grad = value_and_grad(theta, state=state)
-        updates, state = opt.update(
-            grad, state, theta, value=value, grad=grad, value_fn=loss
-        )
-        return optax.apply_updates(theta, updates), state, value
+    # A loss that is an equinox Module (e.g. `LogObjective`) is a pytree: the
+    # compiled step is then reused by every call with the same structure.
+    step = functools.partial(_step, loss, opt)
+    loss_jit = functools.partial(_value, loss)
 
     key = hashlib.sha256(
         json.dumps(
@@ -209,4 +264,10 @@ def optimise(
     )
 
 
-__all__ = ["OptimisationResult", "atomic_write_json", "make_optimiser", "optimise"]
+__all__ = [
+    "LogObjective",
+    "OptimisationResult",
+    "atomic_write_json",
+    "make_optimiser",
+    "optimise",
+]
