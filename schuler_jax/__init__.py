@@ -21,58 +21,100 @@ from ._closed_forms import (
 )
 from ._design import GyroPendulum as GyroPendulum
 from ._earth import Earth as Earth
+from ._freefall import (
+    Aim as Aim,
+    FreeFall as FreeFall,
+    FreeFallSolution as FreeFallSolution,
+    Landing as Landing,
+    aim_throw as aim_throw,
+    classical_deviation as classical_deviation,
+    east_coriolis_leading as east_coriolis_leading,
+    eta_as_printed as eta_as_printed,
+    landing as landing,
+    landing_sensitivity as landing_sensitivity,
+    landing_time as landing_time,
+    printed_trajectory as printed_trajectory,
+    residual_eq3 as residual_eq3,
+    solve_freefall as solve_freefall,
+)
 from ._gyro_solver import FastGyro as FastGyro
-from ._freefall import Aim as Aim
-from ._freefall import FreeFall as FreeFall
-from ._freefall import FreeFallSolution as FreeFallSolution
-from ._freefall import Landing as Landing
-from ._freefall import aim_throw as aim_throw
-from ._freefall import classical_deviation as classical_deviation
-from ._freefall import east_coriolis_leading as east_coriolis_leading
-from ._freefall import eta_as_printed as eta_as_printed
-from ._freefall import landing as landing
-from ._freefall import landing_sensitivity as landing_sensitivity
-from ._freefall import landing_time as landing_time
-from ._freefall import printed_trajectory as printed_trajectory
-from ._freefall import residual_eq3 as residual_eq3
-from ._freefall import solve_freefall as solve_freefall
-from ._motion import AbstractMotion as AbstractMotion, AtRest as AtRest
-from ._motion import AbstractPerturbation as AbstractPerturbation
-from ._motion import Composite as Composite
-from ._motion import Course as Course
-from ._motion import GeographicDisturbance as GeographicDisturbance
-from ._motion import Heave as Heave
-from ._motion import HorizontalKinematics as HorizontalKinematics
-from ._motion import Pitch as Pitch
-from ._motion import RecordedTrack as RecordedTrack
-from ._motion import RhumbLine as RhumbLine
-from ._motion import Roll as Roll
-from ._motion import SpeedChange as SpeedChange
-from ._motion import Turn as Turn
-from ._motion import Vibration as Vibration
-from ._motion import great_circle as great_circle
-from ._motion import ship_scenario as ship_scenario
-from ._nonlinear import GyroField as GyroField
-from ._nonlinear import NonlinearResults as NonlinearResults
-from ._nonlinear import NonlinearSolution as NonlinearSolution
-from ._nonlinear import SphereField as SphereField
-from ._nonlinear import default_initial_state as default_initial_state
-from ._nonlinear import forcing as forcing
-from ._nonlinear import simulate_nonlinear as simulate_nonlinear
-from ._plot_nonlinear import plot_cone as plot_cone
-from ._plot_nonlinear import plot_deviations as plot_deviations
-from ._spectrum import AbstractBand as AbstractBand
-from ._spectrum import AbstractSpectrum as AbstractSpectrum
-from ._spectrum import LogNormalBand as LogNormalBand
-from ._spectrum import MixedSpectrum as MixedSpectrum
-from ._spectrum import MultiSine as MultiSine
-from ._spectrum import TabulatedBand as TabulatedBand
-from ._spectrum import WaveBand as WaveBand
-from ._spectrum import band_integral as band_integral
-from ._spectrum import default_ship_spectrum as default_ship_spectrum
-from ._spectrum import frequency_grid as frequency_grid
-from ._spectrum import realise as realise
-from ._spectrum import realise_lines as realise_lines
+from ._linear import (
+    ClosedFormSolution as ClosedFormSolution,
+    LinearModelWarning as LinearModelWarning,
+    LinearSolution as LinearSolution,
+    TransferFunction as TransferFunction,
+    acceleration_variance as acceleration_variance,
+    band_acceleration_variances as band_acceleration_variances,
+    linear_closed_form as linear_closed_form,
+    quasi_steady_state as quasi_steady_state,
+    simulate_linear as simulate_linear,
+    transfer_function as transfer_function,
+)
+from ._motion import (
+    AbstractMotion as AbstractMotion,
+    AbstractPerturbation as AbstractPerturbation,
+    AtRest as AtRest,
+    Composite as Composite,
+    Course as Course,
+    GeographicDisturbance as GeographicDisturbance,
+    Heave as Heave,
+    HorizontalKinematics as HorizontalKinematics,
+    Pitch as Pitch,
+    RecordedTrack as RecordedTrack,
+    RhumbLine as RhumbLine,
+    Roll as Roll,
+    SpeedChange as SpeedChange,
+    Turn as Turn,
+    Vibration as Vibration,
+    great_circle as great_circle,
+    ship_scenario as ship_scenario,
+)
+from ._nonlinear import (
+    GyroField as GyroField,
+    NonlinearResults as NonlinearResults,
+    NonlinearSolution as NonlinearSolution,
+    SphereField as SphereField,
+    default_initial_state as default_initial_state,
+    forcing as forcing,
+    simulate_nonlinear as simulate_nonlinear,
+)
+from ._objectives import (
+    DesignSpace as DesignSpace,
+    FrequencyObjective as FrequencyObjective,
+    band_mean_squares as band_mean_squares,
+    horizon_kernel as horizon_kernel,
+    modal_coefficients as modal_coefficients,
+)
+from ._optimise import (
+    LogObjective as LogObjective,
+    OptimisationResult as OptimisationResult,
+    atomic_write_json as atomic_write_json,
+    optimise as optimise,
+)
+from ._plot_nonlinear import plot_cone as plot_cone, plot_deviations as plot_deviations
+from ._spectrum import (
+    AbstractBand as AbstractBand,
+    AbstractSpectrum as AbstractSpectrum,
+    LogNormalBand as LogNormalBand,
+    MixedSpectrum as MixedSpectrum,
+    MultiSine as MultiSine,
+    TabulatedBand as TabulatedBand,
+    WaveBand as WaveBand,
+    band_integral as band_integral,
+    default_ship_spectrum as default_ship_spectrum,
+    frequency_grid as frequency_grid,
+    realise as realise,
+    realise_lines as realise_lines,
+)
+from ._study import (
+    Metric as Metric,
+    acceleration_deviation as acceleration_deviation,
+    linear_time_domain as linear_time_domain,
+    nonlinear_time_domain as nonlinear_time_domain,
+    run_study as run_study,
+    velocity_error as velocity_error,
+    write_netcdf as write_netcdf,
+)
 from ._x64 import Float64RequiredError as Float64RequiredError, ensure_x64 as ensure_x64
 
 __version__ = importlib.metadata.version("schuler-jax")
