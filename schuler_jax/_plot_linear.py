@@ -200,7 +200,7 @@ def plot_bode(
     if T.ndim != 1 or T.size < 2 or not np.all(T > 0):
         raise ValueError("`periods` must be a 1-D array of at least 2 periods > 0 [s].")
     W = 2 * np.pi / T
-    fig, axes = _figure(2, 1, figsize=(8, 7.5), sharex=True)
+    fig, axes = _figure(2, 1, figsize=(10.5, 7.5), sharex=True)
     ax_m, ax_p = axes[:, 0]
     designs = [(design, labels[0], 0, 1.6)]
     if compare is not None:
@@ -229,7 +229,7 @@ def plot_bode(
                     )
                 ax_m.annotate(
                     f"{which} ({label})\n{_fmt_period(Tm)}",
-                    (Tm, 1.0),
+                    (Tm, 1.0 if c0 == 0 else 0.12),
                     xycoords=("data", "axes fraction"),
                     xytext=(3, -3),
                     textcoords="offset points",
@@ -241,7 +241,8 @@ def plot_bode(
     ax_m.set_yscale("log")
     ax_m.set_ylabel("|G| [rad/(m/s$^2$)]")
     ax_m.grid(True, which="both", alpha=0.3)
-    ax_m.legend(fontsize="x-small", ncol=2)
+    # Outside the axes: up to 12 curves, and the mode labels sit at the top.
+    ax_m.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_p.set_ylabel("phase of G [deg]")
     ax_p.set_yticks([-180, -90, 0, 90, 180])
     ax_p.set_xlabel("period $2\\pi/|W|$ [s]")
