@@ -91,6 +91,7 @@ from ._optimise import (
     atomic_write_json as atomic_write_json,
     optimise as optimise,
 )
+from ._plot_linear import plot_bode as plot_bode, plot_deviation as plot_deviation
 from ._plot_nonlinear import plot_cone as plot_cone, plot_deviations as plot_deviations
 from ._spectrum import (
     AbstractBand as AbstractBand,
