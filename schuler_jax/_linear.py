@@ -115,7 +115,7 @@ def band_acceleration_variances(
     The model is undamped: a pole of $G_{acc}$ (nutation $\\omega_1$ or
     precession $\\omega_2$, unless cancelled by tuning) inside a band's support
     makes its true integral infinite; the quadrature then returns a large,
-    node-dependent number. `poles_in_band` tells when that is the case.
+    node-dependent number: use `band_mean_squares` (finite horizon) instead.
     """
     nodes = spectrum.quadrature_nodes(n)
     bands = getattr(spectrum, "bands", None)

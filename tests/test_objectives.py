@@ -217,7 +217,6 @@ def test_atomic_json_never_half_written(tmp_path):
     assert os.listdir(tmp_path) == ["r.json"]
 
 
-@pytest.mark.slow
 def test_main_job_runs_and_writes_results(tmp_path):
     out = tmp_path / "run"
     cmd = [
