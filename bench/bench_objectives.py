@@ -79,7 +79,7 @@ def main():
 
     print("2. Time to optimum (main-job problem, 40 L-BFGS steps)")
     # (a) optax L-BFGS with AD gradients (warm: compile excluded).
-    sj.optimise(loss, theta0, steps=2, progress=False)
+    sj.optimise(loss, theta0, steps=40, progress=False)  # compile
     t = time.perf_counter()
     res = sj.optimise(loss, theta0, steps=40, progress=False)
     report("optax L-BFGS, AD gradients", res.theta, time.perf_counter() - t, 40)

@@ -39,16 +39,26 @@ class OptimisationResult(eqx.Module):
     resumed_from: int = eqx.field(static=True)
 
 
-@functools.lru_cache(maxsize=16)
 def make_optimiser(name: str, learning_rate: float = 0.05, steps: int = 100):
     """An optax optimiser by name: "lbfgs" (default of the programs: copes with
     the narrow Schuler valley through its curvature model) or "adam" (cosine
-    decayed from `learning_rate`)."""
+    decayed from `learning_rate` over `steps`). The same arguments return the
+    same object, so compiled steps are reused."""
     if name == "lbfgs":
-        return optax.lbfgs()
+        return _lbfgs()
     if name == "adam":
-        return optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=1e-4))
+        return _adam(float(learning_rate), int(steps))
     raise ValueError(f"`optimiser` must be 'lbfgs' or 'adam', got {name!r}.")
+
+
+@functools.cache
+def _lbfgs():
+    return optax.lbfgs()
+
+
+@functools.cache
+def _adam(learning_rate, steps):
+    return optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=1e-4))
 
 
 def _atomic_write_bytes(path: str, data: bytes) -> None:
