@@ -307,3 +307,72 @@ def test_out_of_range_warns_and_max_steps_fails():
         ok = simulate_linear(d, sj.AtRest(45.0), 0.0, 1.0)
     assert bool(ok.within_linear_range)
     assert eqx.is_array(ok.d)
+
+
+# The state is real; diffrax warns only because the motion carries the complex
+# line amplitudes of the realisation.
+@pytest.mark.filterwarnings("ignore:Complex dtype support in Diffrax")
+def test_random_realisation_rms_matches_frequency_domain_variance():
+    # A seeded realisation of the roll band drives (17) through diffrax from its
+    # exact steady state; the time-mean square of the acceleration-induced part
+    # (d minus the velocity term) is compared with the frequency-domain variance
+    # within the realisation's statistical error. The gyro's nutation (0.15
+    # rad/s) and precession lie outside the band (0.31-62 rad/s).
+    from schuler_jax._motion import HorizontalKinematics
+    from schuler_jax._spectrum import (
+        MixedSpectrum,
+        default_ship_spectrum,
+        realise_lines,
+    )
+
+    band = MixedSpectrum({"roll": default_ship_spectrum().bands["roll"]})
+    g = sj.GyroPendulum(m=2.0, A=4e-3, C=3e-3, H0=4e-3 * 0.15)
+    d = g.replace(z_M=sj.tuning(g).z_M_nu2)
+    lines = realise_lines(band, jax.random.PRNGKey(7), n_lines=48)
+
+    class Forcing(sj.AbstractMotion):
+        earth: sj.Earth
+        lines: object
+
+        def position(self, t):
+            return jnp.array([R, 0.0, 0.0]) + 0.0 * t
+
+        def horizontal(self, t):
+            z = jnp.zeros(())
+            return HorizontalKinematics(
+                v=self.lines.velocity(t),
+                vdot=self.lines.acceleration(t),
+                psi=z,
+                lat=z,
+                lon=z,
+                twist=z,
+            )
+
+    motion = Forcing(sj.Earth(), lines)
+    G = transfer_function(d, lines.W)
+    d0 = jnp.sum(G.total * lines.c)
+    iW = jax.lax.complex(jnp.zeros_like(lines.W), lines.W)
+    d0_dot = jnp.sum(iW * G.total * lines.c)
+    T = 2000.0
+    ts = jnp.linspace(0.0, T, 20001)
+    sol = simulate_linear(
+        d,
+        motion,
+        0.0,
+        T,
+        saveat=diffrax.SaveAt(ts=ts),
+        d0=d0,
+        d0_dot=d0_dot,
+        stepsize_controller=diffrax.PIDController(rtol=1e-9, atol=1e-14),
+    )
+    acc = sol.d - sol.velocity_term
+    ms_time = float(jnp.mean(jnp.abs(acc) ** 2))
+    per_line = jnp.abs(G.acceleration) ** 2 * jnp.abs(lines.c) ** 2
+    # The lines' own sum: equal up to cross terms of order 1/(dW T).
+    assert ms_time == pytest.approx(float(jnp.sum(per_line)), rel=0.03)
+    # The spectrum's integral: Gaussian amplitudes make sum |c|^2 fluctuate
+    # with sd sqrt(sum (E|G c|^2)^2) around it.
+    expected = float(band_acceleration_variances(d, band)["roll"])
+    sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
+    assert abs(ms_time - expected) < 4 * sigma + 0.03 * expected
+    assert sigma < 0.5 * expected  # the comparison has teeth
