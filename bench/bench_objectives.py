@@ -39,16 +39,7 @@ def median_time(fn, repeats=20):
 
 
 def main():
-    base = sj.GyroPendulum.from_rotor(
-        rotor_mass=1.2,
-        rotor_A=1.5e-3,
-        rotor_C=1e-3,
-        spin=2513.27,
-        housing_mass=0.8,
-        housing_A=2.5e-3,
-        housing_C=0.5e-3,
-        z_M=1e-4,
-    )
+    base = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-4)
     objective = sj.FrequencyObjective(sj.default_ship_spectrum())
     space = sj.DesignSpace(base, {"z_M/z_26": (0.01, 100.0), "H0": (0.5, 10.0)})
     loss = sj.LogObjective(objective, space)

@@ -38,21 +38,6 @@ from schuler_jax._study import (  # noqa: E402
 )
 
 
-def default_design() -> sj.GyroPendulum:
-    """The floated gyro vertical of `tune_gyro.py`: 2 kg, C_R = 1e-3 kg m^2 at
-    24 000 rpm (H0 = 2.51 kg m^2/s)."""
-    return sj.GyroPendulum.from_rotor(
-        rotor_mass=1.2,
-        rotor_A=1.5e-3,
-        rotor_C=1e-3,
-        spin=2 * np.pi * 400.0,
-        housing_mass=0.8,
-        housing_A=2.5e-3,
-        housing_C=0.5e-3,
-        z_M=1e-5,
-    )
-
-
 def schuler_curve(design, H0):
     """The exact nu = 2 tuning z_M(H0) [m] (root of the cubic (25))."""
     tuned = jax.vmap(lambda h: sj.tuning(design.replace(H0=h)).z_M_nu2)
@@ -124,7 +109,8 @@ def main(argv=None) -> int:
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
 
-    design = default_design()
+    # The programs' floated gyro vertical, with z_M below its tuning.
+    design = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-5)
     tuned = design.replace(z_M=sj.tuning(design).z_M_nu2)
     progress = not args.no_progress
     os.makedirs(args.out, exist_ok=True)

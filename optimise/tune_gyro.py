@@ -37,21 +37,6 @@ _bands = eqx.filter_jit(lambda objective, design: objective.bands(design))
 _rms = eqx.filter_jit(lambda objective, design: objective.rms(design))
 
 
-def default_design(z_M: float = 1.0e-4) -> sj.GyroPendulum:
-    """A floated gyro vertical: 2 kg; rotor C_R = 1e-3 kg m^2 at 24 000 rpm
-    (H0 = 2.51 kg m^2/s, nutation period 10 ms); housing A = 2.5e-3 kg m^2."""
-    return sj.GyroPendulum.from_rotor(
-        rotor_mass=1.2,
-        rotor_A=1.5e-3,
-        rotor_C=1e-3,
-        spin=2 * math.pi * 400.0,
-        housing_mass=0.8,
-        housing_A=2.5e-3,
-        housing_C=0.5e-3,
-        z_M=z_M,
-    )
-
-
 def parse(argv):
     p = argparse.ArgumentParser(
         prog="python optimise/tune_gyro.py",
@@ -129,7 +114,7 @@ def build_problem(args):
         k, _, v = item.partition("=")
         weights[k.strip()] = float(v)
     objective = FrequencyObjective(spectrum, weights, horizon=args.horizon_h * 3600.0)
-    base = default_design(args.z0)
+    base = sj.GyroPendulum.floated_gyro_vertical(args.z0)
     # z_M is optimised relative to the fast-gyro tuning (26), |H0|/(m sqrt(gR)):
     # in these coordinates the narrow Schuler valley is nearly straight.
     space = DesignSpace(

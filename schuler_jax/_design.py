@@ -103,6 +103,28 @@ class GyroPendulum(eqx.Module):
             H0=rotor_C * spin,
         )
 
+    @classmethod
+    def floated_gyro_vertical(cls, z_M: ScalarLike = 1.0e-4) -> "GyroPendulum":
+        """The built-in example design of the programs and benchmarks: a floated
+        gyro vertical of 2 kg with a rotor of $C_R$ = 1e-3 kg m^2 at 24 000 rpm
+        ($H_0$ = 2.51 kg m^2/s, nutation period 10 ms), $A$ = 4e-3 kg m^2,
+        $C$ = 1.5e-3 kg m^2.
+
+        **Arguments:**
+
+        - `z_M`: distance of the centre of mass below the suspension point [m].
+        """
+        return cls.from_rotor(
+            rotor_mass=1.2,
+            rotor_A=1.5e-3,
+            rotor_C=1e-3,
+            spin=2 * jnp.pi * 400.0,
+            housing_mass=0.8,
+            housing_A=2.5e-3,
+            housing_C=0.5e-3,
+            z_M=z_M,
+        )
+
     def replace(self, **fields) -> "GyroPendulum":
         """A copy with some fields changed (and validated again), e.g. `replace(z_M=z)`."""
         kw = dict(m=self.m, A=self.A, C=self.C, z_M=self.z_M, H0=self.H0)
