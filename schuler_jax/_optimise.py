@@ -148,130 +148,107 @@ def optimise(
     # dtype promotion (as in this project's tests) would reject; the physics in
     # `loss` is float64 throughout, so standard promotion is safe here.
     with jax.numpy_dtype_promotion("standard"):
-        return _optimise(
-            loss,
-            theta0,
-            optimiser,
-            steps,
-            learning_rate,
-            checkpoint,
-            checkpoint_every,
-            config,
-            progress,
-            stop_after,
+        theta0 = jnp.asarray(theta0, dtype=jnp.float64)
+        opt = make_optimiser(optimiser, learning_rate, steps)
+        # A loss that is an equinox Module (e.g. `LogObjective`) is a pytree: the
+        # compiled step is then reused by every call with the same structure.
+        step = functools.partial(_step, loss, opt)
+        loss_jit = functools.partial(_value, loss)
+
+        key = hashlib.sha256(
+            json.dumps(
+                {
+                    "config": config,
+                    "optimiser": optimiser,
+                    "steps": steps,
+                    "lr": learning_rate,
+                    "theta0": np.asarray(theta0).tolist(),
+                },
+                sort_keys=True,
+                default=str,
+            ).encode()
+        ).hexdigest()
+        state = opt.init(theta0)
+        path = np.full((steps + 1, theta0.size), np.nan)
+        values = np.full(steps + 1, np.nan)
+        path[0] = np.asarray(theta0)
+        values[0] = float(loss_jit(theta0))
+        theta, start = theta0, 0
+        template = (
+            theta,
+            state,
+            jnp.asarray(path),
+            jnp.asarray(values),
+            jnp.zeros((), int),
         )
+        if (
+            checkpoint
+            and os.path.exists(checkpoint)
+            and os.path.exists(checkpoint + ".json")
+        ):
+            with open(checkpoint + ".json") as f:
+                meta = json.load(f)
+            if meta.get("key") == key:
+                theta, state, p, v, s = eqx.tree_deserialise_leaves(
+                    checkpoint, template
+                )
+                path, values, start = np.asarray(p).copy(), np.asarray(v).copy(), int(s)
 
+        def save(k):
+            if not checkpoint:
+                return
+            # The leaves first, then the metadata that validates them; both atomic.
+            import io
 
-def _optimise(
-    loss,
-    theta0,
-    optimiser,
-    steps,
-    learning_rate,
-    checkpoint,
-    checkpoint_every,
-    config,
-    progress,
-    stop_after,
-):
-    theta0 = jnp.asarray(theta0, dtype=jnp.float64)
-    opt = make_optimiser(optimiser, learning_rate, steps)
-    # A loss that is an equinox Module (e.g. `LogObjective`) is a pytree: the
-    # compiled step is then reused by every call with the same structure.
-    step = functools.partial(_step, loss, opt)
-    loss_jit = functools.partial(_value, loss)
-
-    key = hashlib.sha256(
-        json.dumps(
-            {
-                "config": config,
-                "optimiser": optimiser,
-                "steps": steps,
-                "lr": learning_rate,
-                "theta0": np.asarray(theta0).tolist(),
-            },
-            sort_keys=True,
-            default=str,
-        ).encode()
-    ).hexdigest()
-    state = opt.init(theta0)
-    path = np.full((steps + 1, theta0.size), np.nan)
-    values = np.full(steps + 1, np.nan)
-    path[0] = np.asarray(theta0)
-    values[0] = float(loss_jit(theta0))
-    theta, start = theta0, 0
-    template = (
-        theta,
-        state,
-        jnp.asarray(path),
-        jnp.asarray(values),
-        jnp.zeros((), int),
-    )
-    if (
-        checkpoint
-        and os.path.exists(checkpoint)
-        and os.path.exists(checkpoint + ".json")
-    ):
-        with open(checkpoint + ".json") as f:
-            meta = json.load(f)
-        if meta.get("key") == key:
-            theta, state, p, v, s = eqx.tree_deserialise_leaves(checkpoint, template)
-            path, values, start = np.asarray(p).copy(), np.asarray(v).copy(), int(s)
-
-    def save(k):
-        if not checkpoint:
-            return
-        # The leaves first, then the metadata that validates them; both atomic.
-        import io
-
-        buf = io.BytesIO()
-        eqx.tree_serialise_leaves(
-            buf, (theta, state, jnp.asarray(path), jnp.asarray(values), jnp.asarray(k))
-        )
-        _atomic_write_bytes(checkpoint, buf.getvalue())
-        atomic_write_json(checkpoint + ".json", {"key": key, "step": k})
-
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(
-            total=steps, initial=start, desc=f"optax {optimiser}", file=sys.stderr
-        )
-    done = 0
-    k = start
-    for k in range(start, steps):
-        if stop_after is not None and done >= stop_after:
-            save(k)
-            break
-        theta, state, _ = step(theta, state)
-        path[k + 1] = np.asarray(theta)
-        values[k + 1] = float(loss_jit(theta))
-        if not np.isfinite(values[k + 1]):
-            raise FloatingPointError(
-                f"the loss became {values[k + 1]} at step {k + 1}: check the "
-                "bounds and the spectrum (an unstable or degenerate design?)."
+            buf = io.BytesIO()
+            eqx.tree_serialise_leaves(
+                buf,
+                (theta, state, jnp.asarray(path), jnp.asarray(values), jnp.asarray(k)),
             )
-        done += 1
+            _atomic_write_bytes(checkpoint, buf.getvalue())
+            atomic_write_json(checkpoint + ".json", {"key": key, "step": k})
+
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(
+                total=steps, initial=start, desc=f"optax {optimiser}", file=sys.stderr
+            )
+        done = 0
+        k = start
+        for k in range(start, steps):
+            if stop_after is not None and done >= stop_after:
+                save(k)
+                break
+            theta, state, _ = step(theta, state)
+            path[k + 1] = np.asarray(theta)
+            values[k + 1] = float(loss_jit(theta))
+            if not np.isfinite(values[k + 1]):
+                raise FloatingPointError(
+                    f"the loss became {values[k + 1]} at step {k + 1}: check the "
+                    "bounds and the spectrum (an unstable or degenerate design?)."
+                )
+            done += 1
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{values[k + 1]:.6g}")
+            if (k + 1) % checkpoint_every == 0:
+                save(k + 1)
+        else:
+            k = steps
+            save(steps)
         if bar is not None:
-            bar.update(1)
-            bar.set_postfix(loss=f"{values[k + 1]:.6g}")
-        if (k + 1) % checkpoint_every == 0:
-            save(k + 1)
-    else:
-        k = steps
-        save(steps)
-    if bar is not None:
-        bar.close()
-    n = k if stop_after is not None and k < steps else steps
-    return OptimisationResult(
-        theta=theta,
-        value=jnp.asarray(values[n]),
-        path=jnp.asarray(path[: n + 1]),
-        values=jnp.asarray(values[: n + 1]),
-        steps=n,
-        resumed_from=start,
-    )
+            bar.close()
+        n = k if stop_after is not None and k < steps else steps
+        return OptimisationResult(
+            theta=theta,
+            value=jnp.asarray(values[n]),
+            path=jnp.asarray(path[: n + 1]),
+            values=jnp.asarray(values[: n + 1]),
+            steps=n,
+            resumed_from=start,
+        )
 
 
 __all__ = [
