@@ -187,11 +187,13 @@ def quasi_steady_state(
     Starting here, (24) holds with only the velocity and acceleration terms: no
     spurious Schuler (precession) or nutation oscillation is excited at $t_0$.
     """
-    earth = motion.earth
-    hk = motion.horizontal(t0)
-    k = stiffness(design, earth)
-    d0 = 1j * _c(design.H0 / (earth.R * k)) * hk.v
+    d0 = _velocity_term(design, motion.earth, motion.horizontal(t0).v)
     return d0, jnp.zeros_like(d0)
+
+
+def _velocity_term(design, earth, v):
+    """The velocity term $iH_0 v/(Rk)$ of (24) for transported-frame `v` [rad]."""
+    return 1j * _c(design.H0 / (earth.R * stiffness(design, earth))) * v
 
 
 def _c(x):
@@ -256,13 +258,14 @@ def _has_own_horizontal(motion: AbstractMotion) -> bool:
 
 
 def _transported(motion: AbstractMotion, t, psi):
-    """$v$, $\\dot v$ in the transported frame and $\\dot\\psi$, given $\\psi(t)$."""
+    """$v$, $\\dot v$ in the transported frame, $\\dot\\psi$ and $\\psi$, given the
+    solver's $\\psi(t)$ (a motion with its own `horizontal` gives its own psi)."""
     if _has_own_horizontal(motion):
         hk = motion.horizontal(t)
-        return hk.v, hk.vdot, -hk.twist
+        return hk.v, hk.vdot, -hk.twist, hk.psi
     v_en, a_en, wz = _east_north_kinematics(motion, t)
     rot = _cis(-psi)  # East/North -> transported frame
-    return rot * v_en, rot * a_en, -wz
+    return rot * v_en, rot * a_en, -wz, psi
 
 
 class _Field(eqx.Module):
@@ -276,7 +279,7 @@ class _Field(eqx.Module):
         earth = self.motion.earth
         A, H0, R = d.A, d.H0, earth.R
         k = stiffness(d, earth)
-        v, vdot, psi_dot = _transported(self.motion, t, y[4])
+        v, vdot, psi_dot, _ = _transported(self.motion, t, y[4])
         f = _c(d.m * d.z_M - A / R) * vdot + 1j * _c(H0 / R) * v
         dd = jax.lax.complex(y[0], y[1])
         ddot = jax.lax.complex(y[2], y[3])
@@ -379,10 +382,14 @@ def _simulate_linear(
     t1 = jnp.asarray(t1, dtype=jnp.float64)
     if saveat is None:
         saveat = diffrax.SaveAt(t0=True, t1=True)
-    qd0, qd0_dot = quasi_steady_state(design, motion, t0)
-    d0 = qd0 if d0 is None else jnp.asarray(d0, dtype=jnp.complex128)
-    d0_dot = qd0_dot if d0_dot is None else jnp.asarray(d0_dot, dtype=jnp.complex128)
     psi0 = motion.horizontal(t0).psi if _has_own_horizontal(motion) else motion.psi(t0)
+    v0 = _transported(motion, t0, psi0)[0]
+    # Default start: `quasi_steady_state`, from the v0 just computed.
+    if d0 is None:
+        d0 = _velocity_term(design, earth, v0)
+    d0 = jnp.asarray(d0, dtype=jnp.complex128)
+    d0_dot = jnp.zeros_like(d0) if d0_dot is None else d0_dot
+    d0_dot = jnp.asarray(d0_dot, dtype=jnp.complex128)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
     if dt0 is None:
         # A fraction of the fastest natural period.
@@ -405,17 +412,16 @@ def _simulate_linear(
     ys = jnp.where(sol.result == diffrax.RESULTS.successful, sol.ys, jnp.nan)
     d = jax.lax.complex(ys[:, 0], ys[:, 1])
     d_dot = jax.lax.complex(ys[:, 2], ys[:, 3])
-    out = _assemble(design, motion, sol.ts, d, d_dot, d0, d0_dot, t0, md)
+    out = _assemble(design, motion, sol.ts, d, d_dot, ys[:, 4], d0, d0_dot, v0, t0, md)
     return eqx.tree_at(lambda s: (s.result, s.stats), out, (sol.result, sol.stats))
 
 
-def _assemble(design, motion, ts, d, d_dot, d0, d0_dot, t0, md):
+def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
     earth = motion.earth
-    hks = jax.vmap(motion.horizontal)(ts)
-    k = md.k
-    vel = 1j * _c(design.H0 / (earth.R * k)) * hks.v
+    # psi at the save times comes from the solver's state: no quadrature here.
+    v, _, _, psi = jax.vmap(lambda t, p: _transported(motion, t, p))(ts, psi)
+    vel = _velocity_term(design, earth, v)
     w1, w2 = md.omega_nutation, md.omega_precession
-    v0 = motion.horizontal(t0).v
     s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
     tau = ts - t0
     free = s10 * _cis(w1 * tau) + s20 * _cis(w2 * tau)
@@ -424,7 +430,7 @@ def _assemble(design, motion, ts, d, d_dot, d0, d0_dot, t0, md):
         ts=ts,
         d=d,
         d_dot=d_dot,
-        d_east_north=_cis(hks.psi) * d,
+        d_east_north=_cis(psi) * d,
         velocity_term=vel,
         free_term=free,
         acceleration_term=d - vel - free,
