@@ -252,7 +252,11 @@ def figures(args, objective, space, base, best, schuler, path, earth):
     H = np.geomspace(
         float(jnp.exp(space.lower[1])), float(jnp.exp(space.upper[1])), args.grid
     )
-    zs_nu2 = np.array([float(sj.tuning(base.replace(H0=h), earth).z_M_nu2) for h in H])
+    # All tuning curves at once, vmapped over H0 (used by figures 1 and 2).
+    tns = jax.jit(jax.vmap(lambda h: sj.tuning(eqx_replace(base, base.z_M, h), earth)))(
+        jnp.asarray(H)
+    )
+    zs_nu2 = np.asarray(tns.z_M_nu2)
     Z = np.geomspace(zs_nu2.min() / 3, zs_nu2.max() * 3, args.grid)
 
     @jax.jit
@@ -269,7 +273,7 @@ def figures(args, objective, space, base, best, schuler, path, earth):
     fig.colorbar(pc, ax=ax, label="rms acceleration-induced deviation [arcsec]")
     ax.plot(zs_nu2 * 1e6, H, "w-", lw=1.5, label="exact Schuler tuning (25), nu = 2")
     ax.plot(
-        H / (float(base.m) * float(earth.orbital_speed)) * 1e6,
+        np.asarray(tns.z_M_fast_gyro) * 1e6,
         H,
         "w:",
         lw=1.2,
@@ -293,16 +297,9 @@ def figures(args, objective, space, base, best, schuler, path, earth):
 
     # 2. Tuning curves z_M(H0).
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    tns = [sj.tuning(base.replace(H0=h), earth) for h in H]
-    ax.loglog(
-        H, [float(t.z_M_nu2) * 1e6 for t in tns], label="exact nu = 2 root of (25)"
-    )
-    ax.loglog(
-        H, [float(t.z_M_quadratic) * 1e6 for t in tns], "--", label="paper's quadratic"
-    )
-    ax.loglog(
-        H, [float(t.z_M_fast_gyro) * 1e6 for t in tns], ":", label="fast gyro (26)"
-    )
+    ax.loglog(H, zs_nu2 * 1e6, label="exact nu = 2 root of (25)")
+    ax.loglog(H, np.asarray(tns.z_M_quadratic) * 1e6, "--", label="paper's quadratic")
+    ax.loglog(H, np.asarray(tns.z_M_fast_gyro) * 1e6, ":", label="fast gyro (26)")
     ax.axhline(
         float(sj.body_pendulum_tuning(base, earth)) * 1e6,
         color="k",

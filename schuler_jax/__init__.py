@@ -13,6 +13,7 @@ from ._closed_forms import (
     body_pendulum_stable as body_pendulum_stable,
     body_pendulum_tuning as body_pendulum_tuning,
     fast_gyro_modes as fast_gyro_modes,
+    fast_gyro_tuning as fast_gyro_tuning,
     modes as modes,
     stiffness as stiffness,
     tuning as tuning,

@@ -140,6 +140,13 @@ def body_pendulum_stable(design: GyroPendulum) -> BoolScalar:
     return 3 * design.C < 4 * design.A
 
 
+def fast_gyro_tuning(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
+    """The fast-gyro Schuler tuning $z_M \\approx |H_0|/(m\\sqrt{Rg})$ [m],
+    Magnus (1966), eq. (26) (uses `m` and `H0` of `design`)."""
+    earth = default_earth(earth)
+    return jnp.abs(design.H0) / (design.m * earth.orbital_speed)
+
+
 # --- Tuning conditions (25) -------------------------------------------------
 #
 # With x = m R z_M / A (z_M in units of the body-pendulum tuning A/(mR)),
@@ -285,7 +292,7 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
         z_M_nu2=z_nu2,
         z_M_third=x_third * scale,
         z_M_quadratic=x_quad * scale,
-        z_M_fast_gyro=jnp.abs(H0) / (m * earth.orbital_speed),
+        z_M_fast_gyro=fast_gyro_tuning(design, earth),
         omega_precession=w2,
         period_precession=_periods(w2),
     )
@@ -320,6 +327,7 @@ __all__ = [
     "body_pendulum_stable",
     "body_pendulum_tuning",
     "fast_gyro_modes",
+    "fast_gyro_tuning",
     "modes",
     "stiffness",
     "tuning",

@@ -30,7 +30,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._closed_forms import modes
+from ._closed_forms import fast_gyro_tuning, modes
 from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
 from ._earth import Earth, default_earth
@@ -342,14 +342,13 @@ class DesignSpace(eqx.Module):
             tuple(vals[f] for f in fixed),
         )
         if "z_M/z_26" in vals:
-            z26 = jnp.abs(d.H0) / (d.m * self.earth.orbital_speed)
+            z26 = fast_gyro_tuning(d, self.earth)
             d = eqx.tree_at(lambda d: d.z_M, d, vals["z_M/z_26"] * z26)
         return d
 
     def _coordinate(self, design, f):
         if f == "z_M/z_26":
-            z26 = jnp.abs(design.H0) / (design.m * self.earth.orbital_speed)
-            return design.z_M / z26
+            return design.z_M / fast_gyro_tuning(design, self.earth)
         return getattr(design, f)
 
     def from_design(self, design: GyroPendulum) -> jax.Array:
