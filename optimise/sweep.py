@@ -4,7 +4,10 @@ Default study, no arguments needed:
 
 1. RMS acceleration-induced deviation of the floated gyro vertical over a
    log grid of (z_M, H0) around the Schuler (nu = 2) tuning curve, under the
-   default ship spectrum (frequency domain, per band and total);
+   default ship spectrum (frequency domain, per band and total), the mean
+   square over a 4 h memory from a quasi-steady start (`band_mean_squares`):
+   finite and smooth where a design's pole lies inside a band, where the
+   stationary variance of the undamped model is infinite;
 2. the velocity (Earth-rate and speed) error |i H0 v/(R k)| of the tuned
    design over latitude x speed (northbound course).
 
@@ -64,7 +67,7 @@ def plot_deviation(ds, design, path):
     for ax in axes[:, 0]:
         ax.set_ylabel("H0 [kg m^2/s]")
     axes[0, 0].legend(loc="lower right", fontsize=8)
-    fig.suptitle("Acceleration-induced deviation, default ship spectrum")
+    fig.suptitle("Acceleration-induced deviation, default ship spectrum (4 h memory)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -153,8 +156,7 @@ def main(argv=None) -> int:
     )
     print(
         f"  total RMS near the tuned design: {float(at['acc_rms']):.3g} rad "
-        "(bright speckle right of the curve: a pole inside the manoeuvre band, "
-        "where the undamped integral diverges)"
+        "(4 h memory; the valley along the curve is the nu = 2 tuning)"
     )
     at45 = vel["velocity_error"].sel({"motion.lat_deg": 45.0}, method="nearest")
     print(

@@ -28,7 +28,8 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._earth import Earth
-from ._linear import band_acceleration_variances, simulate_linear
+from ._linear import simulate_linear
+from ._objectives import DEFAULT_HORIZON, band_mean_squares
 from ._x64 import ensure_x64
 
 # --------------------------------------------------------------------------
@@ -108,37 +109,54 @@ def _stable_or_fallback(design: GyroPendulum, ok) -> GyroPendulum:
     )
 
 
-def acceleration_deviation(n: int = 32) -> Metric:
+def acceleration_deviation(
+    n: int = 32, horizon: float | None = DEFAULT_HORIZON
+) -> Metric:
     """Frequency-domain metric: RMS acceleration-induced deviation under the
     scenario's spectrum, per band and in total (Magnus (1966), the
-    acceleration terms of (24); `band_acceleration_variances`).
+    acceleration terms of (24)), from `band_mean_squares`: the mean square over
+    an exponential memory of `horizon` $T$ from the quasi-steady start, with the
+    free nutation and precession that the forcing excites.
 
     **Arguments:**
 
     - `n`: Gauss-Legendre nodes per quadrature panel (static).
+    - `horizon`: $T$ [s] (default 4 h, as `FrequencyObjective`), or `None` for
+        the stationary variance $\\int |G_{acc}|^2 S\\,dW$
+        (`band_acceleration_variances`).
 
     **Returns:** a `Metric` with outputs `acc_rms_<band>` for each band and
-    `acc_rms` (root of the summed variances) [rad]; failed where the design
+    `acc_rms` (root of the summed mean squares) [rad]; failed where the design
     is unstable. Needs `design` and `spectrum`.
 
-    The model is undamped: a natural frequency inside a band gives a large,
-    node-dependent value (see `band_acceleration_variances`), not a failure.
+    The model is undamped, so a natural frequency inside a band makes the
+    stationary variance infinite: `horizon=None` then returns a large,
+    node-dependent number (speckle in a map over $(z_M, H_0)$). The finite
+    memory keeps every stable design finite and smooth: the resonance peaks,
+    of width $\\sim 1/T$, are resolved on nodes graded towards the design's
+    poles, wherever they fall.
     """
+
+    if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
+        raise ValueError(
+            f"`horizon` must be > 0 s and finite, or None; got {horizon!r}."
+        )
 
     def fn(s):
         design, earth = s["design"], _earth_of(s)
-        var = band_acceleration_variances(design, s["spectrum"], earth, n=n)
+        var = band_mean_squares(design, s["spectrum"], earth, horizon=horizon, n=n)
         out = {f"acc_rms_{k}": jnp.sqrt(v) for k, v in var.items()}
         out["acc_rms"] = jnp.sqrt(sum(var.values(), jnp.zeros(())))
         out["failed"] = ~modes(design, earth).stable
         return out
 
+    memory = "stationary" if horizon is None else f"{horizon / 3600:g} h memory"
     return Metric(
         fn,
         name="acceleration_deviation",
         units="rad",
         requires=("design", "spectrum"),
-        description="RMS acceleration-induced deviation (frequency domain)",
+        description=f"RMS acceleration-induced deviation (frequency domain, {memory})",
     )
 
 

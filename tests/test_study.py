@@ -68,6 +68,23 @@ def test_grid_equals_python_loop(acc, freq_base, grid, design):
     np.testing.assert_allclose(grid["acc_rms"] ** 2, bands, rtol=1e-12)
 
 
+def test_acceleration_deviation_converged_where_stationary_variance_is_not(design):
+    # Mistuned (precession period 111 min): an uncancelled pole in the
+    # manoeuvre band. The stationary variance is infinite there, and its
+    # quadrature a node-dependent number; the 4 h memory of
+    # `band_mean_squares` is finite and resolved by the pole-graded nodes.
+    s = {"design": design.replace(z_M=1.2e-4), "spectrum": sj.default_ship_spectrum()}
+
+    def rms(n, horizon):
+        m = acceleration_deviation(n=n, horizon=horizon)
+        return float(jax.jit(m)(s)["acc_rms_manoeuvre"])
+
+    np.testing.assert_allclose(rms(16, 4 * 3600.0), rms(64, 4 * 3600.0), rtol=1e-8)
+    assert abs(rms(64, None) / rms(16, None) - 1) > 0.5
+    with pytest.raises(ValueError, match="`horizon` must be > 0"):
+        acceleration_deviation(horizon=0.0)
+
+
 def test_velocity_error_grid_equals_loop(design):
     base = {"design": design, "motion": sj.Course(45.0, speed=10.0)}
     lat, speed = np.array([-60.0, 0.0, 30.0]), np.array([0.0, 20.0])
