@@ -20,6 +20,11 @@ from ._closed_forms import (
     tuning_cubic as tuning_cubic,
     tuning_residual as tuning_residual,
 )
+from ._compare import (
+    ModelComparison as ModelComparison,
+    compare_models as compare_models,
+    nonlinear_initial_state as nonlinear_initial_state,
+)
 from ._design import GyroPendulum as GyroPendulum
 from ._earth import Earth as Earth
 from ._freefall import (
@@ -93,7 +98,11 @@ from ._optimise import (
     optimise as optimise,
 )
 from ._plot_linear import plot_bode as plot_bode, plot_deviation as plot_deviation
-from ._plot_nonlinear import plot_cone as plot_cone, plot_deviations as plot_deviations
+from ._plot_nonlinear import (
+    plot_comparison as plot_comparison,
+    plot_cone as plot_cone,
+    plot_deviations as plot_deviations,
+)
 from ._spectrum import (
     AbstractBand as AbstractBand,
     AbstractSpectrum as AbstractSpectrum,

@@ -92,4 +92,59 @@ def plot_deviations(curves: dict, *, ax=None, component: str = "both", unit="ura
     return ax
 
 
-__all__ = ["plot_cone", "plot_deviations"]
+_TERMS = (
+    ("difference", "(8) - (17), total", "k", "-"),
+    ("speed", "stiffness change |v|^2/(gR)", "C0", "-"),
+    ("heave", "heave modulation of k", "C1", "-"),
+    ("higher_order", "terms of order |d|^2", "C2", "-"),
+    ("frame_twist", "East/North frame twist (if mixed)", "C3", "--"),
+)
+
+
+def plot_comparison(cmp, *, unit: str = "urad", title: str | None = None):
+    """The nonlinear-vs-linear comparison of `compare_models` in two panels:
+    the East and North deviation of (8) and (17) against time, and the size of
+    each effect (17) drops (Magnus 1966; physics.md) on a log scale, with the
+    frame-twist error of using (17) in East/North axes dashed.
+
+    **Arguments:**
+
+    - `cmp`: a `ModelComparison`.
+    - `unit`: `"rad"`, `"mrad"` or `"urad"` for the top panel.
+    - `title`: figure title (default: a description of the panels).
+
+    **Returns:** the matplotlib figure.
+    """
+    import matplotlib.pyplot as plt
+
+    scale = {"rad": 1.0, "mrad": 1e3, "urad": 1e6}[unit]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    t = np.asarray(cmp.ts) / 60.0
+    for label, dev, c in (
+        ("nonlinear (8)", cmp.nonlinear, "C0"),
+        ("linear (17)", cmp.linear, "C1"),
+    ):
+        dev = np.asarray(dev) * scale
+        top.plot(t, dev.real, color=c, label=f"{label}: east")
+        top.plot(t, dev.imag, color=c, ls="--", label=f"{label}: north")
+    top.set_ylabel(f"deviation [{unit}]")
+    top.legend(fontsize="small", ncol=2)
+    top.grid(alpha=0.3)
+    floor = 1e-300
+    for name, label, c, ls in _TERMS:
+        mag = np.abs(np.asarray(getattr(cmp, name)))
+        bottom.semilogy(t, np.maximum(mag, floor), color=c, ls=ls, label=label)
+    peak = max(float(np.max(np.abs(np.asarray(cmp.linear)))), 1e-300)
+    bottom.set_ylim(peak * 1e-12, peak * 2)
+    bottom.set_xlabel("t [min]")
+    bottom.set_ylabel("|term| [rad]")
+    bottom.legend(fontsize="small")
+    bottom.grid(alpha=0.3, which="both")
+    fig.suptitle(
+        title or "Nonlinear (8) vs linear (17): deviations (top), what (17) drops"
+    )
+    fig.tight_layout()
+    return fig
+
+
+__all__ = ["plot_comparison", "plot_cone", "plot_deviations"]
