@@ -1,0 +1,564 @@
+"""Time-domain design objectives: mean square and (soft) peak of the
+acceleration-induced deviation over a window, through diffrax, for the linear
+model, Magnus (1966) eq. (17), or the nonlinear model, eq. (8).
+
+**Linear model.** From the quasi-steady start (`quasi_steady_state`: the
+velocity term only, no free oscillation set by the initial state) the solution
+of (17) splits as in (24) into the velocity term $iH_0v/(Rk)$ and the
+acceleration-induced deviation $a(t)$ = `LinearSolution.acceleration_term`,
+which includes the free nutation and precession that the forcing itself
+excites (the model is undamped: they never die out). This is the same $a$ as
+in `FrequencyObjective`; with the exponential window below the time-domain mean
+square of a realisation is, in expectation, `band_mean_squares` with the same
+horizon.
+
+**Nonlinear model.** Eq. (8) has no split into velocity and acceleration
+responses: both come from one trajectory $R(t)$. The acceleration-induced
+deviation is DEFINED here as
+
+$$a_{NL}(t) = d_{NL}(t) - \\frac{iH_0}{Rk}\\,v_{EN}(t),$$
+
+the nonlinear deviation $d_E + i d_N$ (`NonlinearSolution.deviation`) minus
+the linear velocity term of (24) in the same East/North axes ($v_{EN}$: the
+inertial velocity's East + i North components; rotating (24)'s transported
+frame to East/North multiplies both terms by the same $e^{i\\psi}$, so no
+$\\psi$ quadrature is needed). The run starts from the state the linear
+quasi-steady start describes: $e_0 = \\sqrt{1 - |d_0|^2}\\,n_0 + d_0$ with
+$d_0 = iH_0v_{EN}(t_0)/(Rk)$ as a horizontal vector, and $\\dot e_0$ the rate
+of a deviation fixed in the non-twisting frame,
+$\\dot e_0 = \\dot n_0 - (d_0\\cdot\\dot n_0)\\,n_0$. Then $a_{NL} - a$ is exactly
+$d_{NL} - d_{(17)}$, the nonlinear correction of the WHOLE solution, of
+relative order $|d|^2 + |v|^2/(gR)$ (physics.md, "What (17) drops"): the
+objective reduces to the linear one for small deviations and speeds, and
+otherwise adds what (17) drops. Note the size at mid latitudes: the Earth-rate
+velocity term of a Schuler-tuned gyro is $\\approx |v|/\\sqrt{gR}$ = 0.04 rad at
+45 deg, and its own nonlinear correction (~1e-4 rad, mostly steady) is then
+part of $a_{NL}$; an objective on $a_{NL}$ asks for the least error that is
+left once the linear velocity term is compensated.
+
+**Window.** Each scenario samples $a$ at `n` equally spaced times on
+[`t_start`, `t_end`] and averages with trapezoidal weights (spectrally accurate
+for the periodic content, as long as the samples resolve the fastest period
+present: the design's nutation and the motion's highest line). With
+`memory=T` the weights are $e^{-(t - t_0)/T}$ instead (the time-domain twin of
+`FrequencyObjective`'s horizon; take `t_end - t0` >> T).
+
+**Soft peak.** The peak is the Hoelder (power) mean
+$P_p = (\\overline{|a|^p})^{1/p}$ over the window (uniform weights), $p$ even
+(default 16): smooth in the design wherever $a \\ne 0$ (unlike max|a|, whose
+gradient jumps between samples), $P_2$ = rms, $P_p \\le \\max|a|$ and
+$P_p \\to \\max|a|$ as $p \\to \\infty$. For a sinusoid of amplitude A,
+$P_{16}$ = 0.90 A; for a single short spike, less (it is an $L^p$ norm).
+"""
+
+import math
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._closed_forms import stiffness
+from ._custom_types import Scalar, ScalarLike
+from ._design import GyroPendulum
+from ._earth import Earth
+from ._motion import (
+    AbstractMotion,
+    AtRest,
+    Composite,
+    Course,
+    GeographicDisturbance,
+    Roll,
+    Vibration,
+    _east_north,
+    _rot_z,
+    geocentric_unit,
+)
+from ._x64 import ensure_x64
+
+MODELS = ("linear", "nonlinear")
+
+
+def soft_peak(x2: Float[Array, " n"], weights: Float[Array, " n"], p: int) -> Scalar:
+    """Hoelder mean $(\\sum_i w_i |a_i|^p)^{1/p}$ from the squares $x_2 = |a|^2$
+    and weights summing to 1 (module docstring, "Soft peak"), $p$ even. Scaled
+    by the (gradient-stopped) largest sample so that $|a|^p$ neither underflows
+    nor overflows; the result is homogeneous of degree 1 in that scale, so the
+    gradient is exact."""
+    s = jax.lax.stop_gradient(jnp.max(x2))
+    s = jnp.where(s > 0, s, 1.0)
+    q = p // 2
+    return jnp.sqrt(s) * jnp.sum(weights * (x2 / s) ** q) ** (1.0 / p)
+
+
+def _trapezoid_weights(n: int) -> Array:
+    w = jnp.ones((n,)).at[0].set(0.5).at[-1].set(0.5)
+    return w / jnp.sum(w)
+
+
+class TimeScenario(eqx.Module):
+    """One time-domain scenario: a motion of the suspension point and the window
+    over which the acceleration-induced deviation is measured.
+
+    **Arguments:**
+
+    - `motion`: an `AbstractMotion` (e.g. a `Course` with `SpeedChange` and
+        `Turn` manoeuvres, or `Composite(AtRest(...), (GeographicDisturbance(
+        realise_lines(spectrum, key)),))` for a seeded realisation).
+    - `window`: (`t_start`, `t_end`) [s], the measuring window; `t_end` is where
+        the simulation stops.
+    - `t0`: start of the simulation [s] (quasi-steady state there), `t0 <=
+        t_start`. The interval [t0, t_start] lets a manoeuvre's onset or a
+        realisation's start-up pass before measuring.
+    - `n`: samples in the window (static), enough to resolve the fastest period
+        (nutation, highest line of the motion): at least ~8 per period.
+    - `memory`: `None` (uniform weights) or T [s]: weights $e^{-(t - t_0)/T}$.
+    - `reference`: optional undisturbed carrier (e.g. `AtRest(lat)` for a
+        `DisturbedRest`, or the `Course` without its manoeuvres). Then the
+        scenario measures $a(\\text{motion}) - a(\\text{reference})$, each from
+        its own quasi-steady start: the deviation the disturbance causes. For
+        (17) this removes the at-rest residual (the nutation and plumb-line
+        deflection that Earth rotation's centripetal acceleration excites from
+        the quasi-steady start); for (8) it also removes the nonlinear
+        correction of the steady Earth-rate velocity term (module docstring),
+        leaving $a_{NL} - a$ of relative order $|d|^2 + |v|^2/(gR)$ OF THE
+        DISTURBANCE'S OWN RESPONSE. Costs a second simulation.
+
+    Bad windows (`t_start < t0`, `t_end <= t_start`, non-finite) raise
+    `ValueError` here, before any simulation.
+    """
+
+    motion: AbstractMotion
+    t0: Array
+    t_start: Array
+    t_end: Array
+    memory: Array | None
+    reference: AbstractMotion | None
+    n: int = eqx.field(static=True)
+
+    def __init__(
+        self,
+        motion: AbstractMotion,
+        window: tuple[ScalarLike, ScalarLike],
+        t0: ScalarLike = 0.0,
+        n: int = 201,
+        memory: ScalarLike | None = None,
+        reference: AbstractMotion | None = None,
+    ):
+        ensure_x64()
+        for what, m in (("motion", motion), ("reference", reference)):
+            if not isinstance(m, AbstractMotion) and not (
+                what == "reference" and m is None
+            ):
+                raise ValueError(f"`{what}` must be an AbstractMotion, got {m!r}.")
+        try:
+            t_start, t_end = (float(x) for x in window)
+            t0 = float(t0)
+        except (TypeError, ValueError) as err:
+            raise ValueError(
+                f"`window` must be (t_start, t_end) in s and `t0` a number, "
+                f"got window={window!r}, t0={t0!r}."
+            ) from err
+        if not all(math.isfinite(x) for x in (t0, t_start, t_end)):
+            raise ValueError(f"`window` and `t0` must be finite, got {window}, {t0}.")
+        if t_start < t0:
+            raise ValueError(
+                f"`window` starts at {t_start} s, before the simulation starts "
+                f"(`t0` = {t0} s): the window must lie inside [t0, t_end]."
+            )
+        if not t_end > t_start:
+            raise ValueError(
+                f"`window` = ({t_start}, {t_end}) s is empty: need t_end > t_start."
+            )
+        if int(n) < 3:
+            raise ValueError(f"`n` must be >= 3 samples, got {n}.")
+        if memory is not None:
+            memory = float(memory)
+            if not (memory > 0 and math.isfinite(memory)):
+                raise ValueError(f"`memory` must be > 0 s and finite, got {memory}.")
+            memory = jnp.asarray(memory)
+        self.motion = motion
+        self.t0 = jnp.asarray(t0)
+        self.t_start = jnp.asarray(t_start)
+        self.t_end = jnp.asarray(t_end)
+        self.memory = memory
+        self.reference = reference
+        self.n = int(n)
+
+    @property
+    def ts(self) -> Float[Array, " n"]:
+        """The sample times [s]."""
+        return jnp.linspace(self.t_start, self.t_end, self.n)
+
+    def mean_weights(self) -> Float[Array, " n"]:
+        """Weights of the mean square (sum 1)."""
+        w = _trapezoid_weights(self.n)
+        if self.memory is not None:
+            # Relative to the window start: the normalisation removes the rest.
+            w = w * jnp.exp(-(self.ts - self.t_start) / self.memory)
+            w = w / jnp.sum(w)
+        return w
+
+
+class DisturbedRest(AbstractMotion):
+    """A at rest on the rotating Earth plus a realised horizontal disturbance,
+    in closed form: the cheap motion for realisation scenarios (a
+    `Composite(AtRest, (GeographicDisturbance,))` is the same physics, but its
+    general exponential map makes diffrax compile for minutes under `grad`).
+
+    Earth-fixed position $p(t) = R n_0 + x_E(t) e_0 + x_N(t) u_0$ in the
+    tangent plane at the start point ($x = x_E + i x_N$ the multi-sine's
+    displacement, East/North unit vectors $e_0$, $u_0$), so $|R|$ rises by
+    $|x|^2/(2R)$ (1e-7 m for 1 m: negligible). Inertial $R = \\mathrm{Rot}_z(\\Omega t)p$,
+    $v = \\mathrm{Rot}_z(\\Omega t)[\\dot p + \\Omega\\hat z\\times p]$,
+    $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p +
+    \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$, all exact.
+
+    **Arguments:**
+
+    - `lat`, `lon`: the point [deg] (geocentric latitude, |lat| < 90).
+    - `multisine`: a `MultiSine` of the Earth-relative horizontal acceleration,
+        East + i North [m/s^2] (e.g. `realise_lines(spectrum, key)`).
+    - `earth`: the `Earth` (default `Earth()`).
+    """
+
+    lat_deg: Array
+    lon_deg: Array
+    multisine: eqx.Module
+    earth: Earth
+
+    def __init__(self, lat, multisine, lon=0.0, earth: Earth | None = None):
+        rest = AtRest(lat, lon, earth)
+        self.lat_deg, self.lon_deg, self.earth = rest.lat_deg, rest.lon_deg, rest.earth
+        self.multisine = multisine
+
+    def _fixed(self, t):
+        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        n0 = geocentric_unit(lat, lon)
+        e0, u0 = _east_north(lon, lat)
+        ms = self.multisine
+        x, xd, xdd = ms.displacement(t), ms.velocity(t), ms.acceleration(t)
+
+        def vec(z):
+            return jnp.real(z) * e0 + jnp.imag(z) * u0
+
+        return self.earth.R * n0 + vec(x), vec(xd), vec(xdd)
+
+    def position(self, t: ScalarLike) -> Array:
+        t = jnp.asarray(t, dtype=float)
+        p, _, _ = self._fixed(t)
+        return _rot_z(self.earth.Omega * t, p)
+
+    def velocity(self, t: ScalarLike) -> Array:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, _ = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        return _rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
+
+    def acceleration(self, t: ScalarLike) -> Array:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, pdd = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
+        return _rot_z(self.earth.Omega * t, a)
+
+
+def _no_energy_reason(motion) -> str | None:
+    """Why `motion` carries no disturbance at all (eager, concrete values only),
+    or None. Unknown motion types are given the benefit of the doubt."""
+
+    def zero(x):
+        try:
+            return not bool(jnp.any(jnp.asarray(x) != 0))
+        except jax.errors.ConcretizationTypeError:
+            return False
+
+    if isinstance(motion, DisturbedRest):
+        if zero(motion.multisine.c):
+            return "a DisturbedRest whose multi-sine has only zero amplitudes"
+        return None
+    if isinstance(motion, AtRest):
+        return "at rest (no manoeuvre, no perturbation)"
+    if isinstance(motion, Course):
+        if zero(motion.sc_delta) and zero(motion.turn_angle):
+            return "a Course without speed changes or turns"
+        return None
+    if isinstance(motion, Composite):
+        inner = _no_energy_reason(motion.carrier)
+        for p in motion.perturbations:
+            if isinstance(p, GeographicDisturbance):
+                if not zero(p.multisine.c):
+                    return None
+            elif isinstance(p, Roll | Vibration):
+                if not zero(p.amplitude):
+                    return None
+            else:
+                return None
+        if inner is not None:
+            return inner + " with only zero-amplitude perturbations"
+        return None
+    return None
+
+
+class TimeObjective(eqx.Module):
+    """Weighted mean squares and soft peaks of the acceleration-induced deviation
+    over time-domain scenarios,
+    $J = \\sum_s [w_s\\,\\overline{|a|^2}_s + u_s P_{p,s}^2]$ [rad^2]
+    (module docstring: definitions for the linear model (17) and the nonlinear
+    model (8), window, soft peak $P_p$).
+
+    **Arguments:**
+
+    - `scenarios`: dict name -> `TimeScenario`.
+    - `weights`: dict name -> weight >= 0 of the mean square [-] (default 1 for
+        every scenario); a scenario missing from the dict has weight 0.
+    - `peak_weights`: dict name -> weight >= 0 of the squared soft peak [-]
+        (default none).
+    - `model`: "linear" (`simulate_linear`, Tsit5) or "nonlinear"
+        (`simulate_nonlinear`, `FastGyro`) (static).
+    - `p`: even exponent of the soft peak (static, default 16).
+    - `rtol`, `atol`: tolerances of the PID step-size controller.
+    - `solver`: a diffrax solver to use instead of the model's default.
+    - `max_steps`: diffrax's step limit (static).
+    - `dt`: a constant step [s] instead of the PID controller (static). The
+        objective is then a smooth function of the design and its AD gradient
+        the exact derivative of the discrete map (what the gradient tests
+        check against finite differences); with the adaptive controller the
+        gradient ignores the step-size choices, an error below the tolerance.
+
+    Calling it on a design returns $J$; `rms(design)` gives $\\sqrt{J}$ [rad];
+    `terms(design)` the unweighted mean square and soft peak of each scenario;
+    `bands(design)` the unweighted mean squares (as `FrequencyObjective.bands`).
+    Differentiable (reverse mode through diffrax's checkpointed adjoint), and
+    jit- and vmap-able over designs; a solver failure raises (under jit, at run
+    time).
+
+    Bad input (negative or all-zero weights, unknown scenario names, a scenario
+    that carries no disturbance, a bad `model` or `p`) raises `ValueError` here,
+    before any simulation.
+    """
+
+    scenarios: dict
+    weights: dict
+    peak_weights: dict
+    rtol: float = eqx.field(static=True)
+    atol: float = eqx.field(static=True)
+    solver: diffrax.AbstractSolver | None
+    model: str = eqx.field(static=True)
+    p: int = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+    dt: float | None = eqx.field(static=True)
+
+    def __init__(
+        self,
+        scenarios: dict,
+        weights: dict | None = None,
+        peak_weights: dict | None = None,
+        model: str = "linear",
+        p: int = 16,
+        rtol: float = 1e-9,
+        atol: float = 1e-13,
+        solver: diffrax.AbstractSolver | None = None,
+        max_steps: int = 200_000,
+        dt: float | None = None,
+    ):
+        ensure_x64()
+        if not isinstance(scenarios, dict) or not scenarios:
+            raise ValueError(
+                "`scenarios` must be a non-empty dict name -> TimeScenario."
+            )
+        for k, s in scenarios.items():
+            if not isinstance(s, TimeScenario):
+                raise ValueError(
+                    f"`scenarios[{k!r}]` must be a TimeScenario, got {s!r}."
+                )
+        if model not in MODELS:
+            raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
+        if int(p) != p or p < 2 or p % 2:
+            raise ValueError(f"`p` must be an even integer >= 2, got {p!r}.")
+        names = list(scenarios)
+        if weights is None:
+            weights = {k: 1.0 for k in names}
+        peak_weights = {} if peak_weights is None else peak_weights
+        self.weights = _check_weights("weights", weights, names)
+        self.peak_weights = _check_weights("peak_weights", peak_weights, names)
+        used = [k for k in names if self.weights[k] > 0 or self.peak_weights[k] > 0]
+        if not used:
+            raise ValueError(
+                "`weights`, `peak_weights`: every scenario has weight 0; "
+                "nothing to optimise."
+            )
+        for k in used:
+            why = _no_energy_reason(scenarios[k].motion)
+            if why is not None:
+                raise ValueError(
+                    f"`scenarios[{k!r}]` carries no disturbance ({why}): its "
+                    "acceleration-induced deviation is only the at-rest residual."
+                )
+        if not (rtol > 0 and atol > 0):
+            raise ValueError(f"`rtol`, `atol` must be > 0, got {rtol}, {atol}.")
+        self.scenarios = scenarios
+        self.model = model
+        self.p = int(p)
+        self.rtol = float(rtol)
+        self.atol = float(atol)
+        self.solver = solver
+        self.max_steps = int(max_steps)
+        if dt is not None and not (float(dt) > 0 and math.isfinite(float(dt))):
+            raise ValueError(f"`dt` must be > 0 s, got {dt}.")
+        self.dt = None if dt is None else float(dt)
+
+    # -- one scenario -------------------------------------------------------
+
+    def deviation(self, design: GyroPendulum, name: str) -> Array:
+        """The acceleration-induced deviation $a$ at the window's samples of
+        scenario `name` [rad] (complex; transported frame for "linear",
+        East + i North for "nonlinear": $|a|$ is the same either way)."""
+        s = self.scenarios[name]
+        term = (
+            _linear_acceleration_term
+            if self.model == "linear"
+            else _nonlinear_acceleration_term
+        )
+        a = term(design, s.motion, s, self)
+        if s.reference is not None:
+            a = a - term(design, s.reference, s, self)
+        return a
+
+    def terms(self, design: GyroPendulum) -> dict[str, tuple[Scalar, Scalar]]:
+        """dict name -> (mean square [rad^2], soft peak [rad]), unweighted; one
+        simulation per scenario with a nonzero weight (others are skipped)."""
+        out = {}
+        for k, s in self.scenarios.items():
+            if not (self.weights[k] > 0 or self.peak_weights[k] > 0):
+                continue
+            a = self.deviation(design, k)
+            # |a|^2 as re^2 + im^2: smooth at a = 0, where |a| is not.
+            x2 = jnp.real(a) ** 2 + jnp.imag(a) ** 2
+            ms = jnp.sum(s.mean_weights() * x2)
+            peak = soft_peak(x2, _trapezoid_weights(s.n), self.p)
+            out[k] = (ms, peak)
+        return out
+
+    def bands(self, design: GyroPendulum) -> dict[str, Scalar]:
+        """Unweighted mean square per scenario [rad^2]."""
+        return {k: v[0] for k, v in self.terms(design).items()}
+
+    def __call__(self, design: GyroPendulum) -> Scalar:
+        J = jnp.zeros(())
+        for k, (ms, peak) in self.terms(design).items():
+            J = J + self.weights[k] * ms + self.peak_weights[k] * peak**2
+        return J
+
+    def rms(self, design: GyroPendulum) -> Scalar:
+        """$\\sqrt{J}$ [rad]."""
+        return jnp.sqrt(self(design))
+
+
+def _check_weights(what, weights, names):
+    unknown = set(weights) - set(names)
+    if unknown:
+        raise ValueError(
+            f"`{what}` names scenarios {sorted(unknown)} that are not in "
+            f"`scenarios`; they are {names}."
+        )
+    out = {}
+    for k in names:
+        try:
+            w = float(weights.get(k, 0.0))
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"`{what}[{k!r}]` must be a number.") from err
+        if not (math.isfinite(w) and w >= 0):
+            raise ValueError(f"`{what}[{k!r}]` must be finite and >= 0, got {w}.")
+        out[k] = w
+    return out
+
+
+# --- the two models ---------------------------------------------------------
+
+
+def _controller(obj):
+    """Step-size controller and dt0 keywords for diffrax."""
+    if obj.dt is not None:
+        return {"stepsize_controller": diffrax.ConstantStepSize(), "dt0": obj.dt}
+    return {"stepsize_controller": diffrax.PIDController(rtol=obj.rtol, atol=obj.atol)}
+
+
+def _linear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
+    """`LinearSolution.acceleration_term` of (17) at the window's samples, from
+    the quasi-steady state at `s.t0`."""
+    from ._linear import simulate_linear
+
+    kw = {} if obj.solver is None else {"solver": obj.solver}
+    sol = simulate_linear(
+        design,
+        motion,
+        s.t0,
+        s.t_end,
+        saveat=diffrax.SaveAt(ts=s.ts),
+        max_steps=obj.max_steps,
+        **_controller(obj),
+        **kw,
+    )
+    return sol.acceleration_term
+
+
+def nonlinear_quasi_steady_state(design: GyroPendulum, motion: AbstractMotion, t0):
+    """The nonlinear model's initial state that the linear quasi-steady start
+    describes (`quasi_steady_state`): the axis deviated by the velocity term
+    $d_0 = iH_0v_{EN}(t_0)/(Rk)$ of (24), $e_0 = \\sqrt{1 - |d_0|^2}\\,n_0 + d_0$,
+    at rest in the non-twisting frame, $\\dot e_0 = \\dot n_0 - (d_0\\cdot\\dot n_0)n_0$
+    (a parallel-transported horizontal vector changes only along $n$).
+
+    **Returns:** `(e0, edot0)` (inertial axes) [-, 1/s].
+    """
+    from ._nonlinear import _local_axes
+
+    earth = motion.earth
+    n0, east, north = _local_axes(motion, t0)
+    v0 = motion.velocity(t0)
+    r0 = jnp.linalg.norm(motion.position(t0))
+    kfac = design.H0 / (earth.R * stiffness(design, earth))
+    # i * (v_E + i v_N) * kfac = kfac * (-v_N + i v_E).
+    d_e, d_n = -kfac * (v0 @ north), kfac * (v0 @ east)
+    dvec = d_e * east + d_n * north
+    e0 = jnp.sqrt(1.0 - d_e**2 - d_n**2) * n0 + dvec
+    ndot0 = (v0 - (v0 @ n0) * n0) / r0
+    return e0, ndot0 - (dvec @ ndot0) * n0
+
+
+def _nonlinear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
+    """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
+    samples, East + i North [rad]."""
+    from ._nonlinear import simulate_nonlinear
+
+    earth = motion.earth
+    e0, edot0 = nonlinear_quasi_steady_state(design, motion, s.t0)
+    ts = s.ts
+    sol = simulate_nonlinear(
+        design,
+        motion,
+        s.t0,
+        s.t_end,
+        saveat=diffrax.SaveAt(ts=ts),
+        solver=obj.solver,
+        **_controller(obj),
+        max_steps=obj.max_steps,
+        e0=e0,
+        edot0=edot0,
+    )
+    v = jax.vmap(motion.velocity)(ts)
+    v_e = jnp.sum(v * sol.east, axis=-1)
+    v_n = jnp.sum(v * sol.north, axis=-1)
+    kfac = design.H0 / (earth.R * stiffness(design, earth))
+    return sol.deviation - jax.lax.complex(-kfac * v_n, kfac * v_e)
+
+
+__all__ = [
+    "DisturbedRest",
+    "TimeObjective",
+    "TimeScenario",
+    "nonlinear_quasi_steady_state",
+    "soft_peak",
+]

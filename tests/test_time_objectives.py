@@ -1,0 +1,270 @@
+"""Time-domain objectives (issue 6): gradients vs central differences, the
+linear time-domain mean square vs the frequency-domain kernel on a seeded
+realisation, nonlinear vs linear agreement, jit/vmap over designs, the soft
+peak, rotor-spin bounds, and bad input before any work.
+
+Compilation dominates: one jitted value-and-gradient (linear) is shared by the
+gradient, agreement and finite-difference evaluations; the nonlinear gradient
+test (FastGyro's reverse pass compiles for ~35 s) is marked `slow`.
+"""
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import pytest
+
+import schuler_jax as sj
+from schuler_jax._objectives import DesignSpace, horizon_kernel
+from schuler_jax._spectrum import LogNormalBand, MixedSpectrum, realise_lines
+from schuler_jax._time_objectives import (
+    DisturbedRest,
+    TimeObjective,
+    TimeScenario,
+    soft_peak,
+)
+
+# The states are real; diffrax warns only because the motions carry the
+# complex line amplitudes of the realisation.
+pytestmark = pytest.mark.filterwarnings("ignore:Complex dtype support in Diffrax")
+
+LAT = 45.0
+# A narrow band around 8 s (0.28-2.1 rad/s): cheap lines to resolve.
+BAND = MixedSpectrum({"swell": LogNormalBand(rms=0.05, period=8.0, width=0.15)})
+
+
+def slow_gyro():
+    # Nutation 5 rad/s (explicit solvers stay cheap), Schuler-tuned (nu = 2),
+    # so the Earth-rate velocity term is the full 0.04 rad at 45 deg.
+    g = sj.GyroPendulum(m=2.0, A=4e-3, C=3e-3, H0=0.02)
+    return g.replace(z_M=sj.tuning(g).z_M_nu2)
+
+
+def scenario(n_lines=12, window=(5.0, 25.0), n=101, **kw):
+    lines = realise_lines(BAND, jax.random.PRNGKey(3), n_lines=n_lines)
+    return TimeScenario(
+        DisturbedRest(LAT, lines), window, n=n, reference=sj.AtRest(LAT), **kw
+    )
+
+
+def with_params(design, x):
+    return eqx.tree_at(lambda d: (d.z_M, d.H0), design, (x[0], x[1]))
+
+
+def objective(model):
+    # Constant steps: the objective is then a smooth function of the design
+    # and AD gives the exact derivative of the discrete map.
+    dt = {"linear": 0.01, "nonlinear": 0.05}[model]
+    return TimeObjective(
+        {"swell": scenario()},
+        peak_weights={"swell": 0.5},
+        model=model,
+        dt=dt,
+        max_steps=4000,
+    )
+
+
+_value = eqx.filter_jit(lambda x, o: o(with_params(slow_gyro(), x)))
+_value_and_grad = eqx.filter_jit(
+    jax.value_and_grad(lambda x, o: o(with_params(slow_gyro(), x)))
+)
+
+
+@pytest.fixture(scope="module")
+def linear_problem():
+    return objective("linear")
+
+
+def x0():
+    d = slow_gyro()
+    return jnp.array([d.z_M, d.H0])
+
+
+def check_gradient(obj, f):
+    # Richardson-extrapolated central differences, O(h^4): the nonlinear
+    # model's unit axis carries ~1e-16 absolute round-off per step on a
+    # deviation of ~1e-6, so h must be large and the truncation error small.
+    x = x0()
+    value, grad = _value_and_grad(x, obj)
+    assert float(value) > 0
+    for i in range(2):
+        h = 2e-3 * float(x[i])
+
+        def central(h, i=i):
+            e = jnp.zeros(2).at[i].set(h)
+            return (float(f(x + e, obj)) - float(f(x - e, obj))) / (2 * h)
+
+        fd = (4 * central(h) - central(2 * h)) / 3
+        assert float(grad[i]) == pytest.approx(fd, rel=1e-6), i
+        assert abs(float(grad[i])) * float(x[i]) > 1e-3 * float(value)  # not ~0
+
+
+def test_linear_gradient_matches_central_differences(linear_problem):
+    check_gradient(linear_problem, lambda x, o: _value_and_grad(x, o)[0])
+
+
+@pytest.mark.slow  # compiling FastGyro's reverse pass takes ~35 s on 2 cores
+def test_nonlinear_gradient_matches_central_differences():
+    check_gradient(objective("nonlinear"), _value)
+
+
+def test_nonlinear_agrees_with_linear_to_the_expected_order(linear_problem):
+    # The deviation the disturbance causes, against the undisturbed carrier:
+    # (8) and (17) differ at relative order |d|^2 + |v|^2/(gR), here dominated
+    # by the Earth-rate velocity term |d| ~ H0 |v|/(Rk) and |v| = Omega R cos(lat).
+    x = x0()
+    J_lin = float(_value_and_grad(x, linear_problem)[0])
+    J_nl = float(_value(x, objective("nonlinear")))
+    d = slow_gyro()
+    earth = sj.Earth()
+    v = earth.Omega * earth.R * math.cos(math.radians(LAT))
+    d_vel = float(d.H0 / (earth.R * sj.stiffness(d, earth))) * v
+    order = d_vel**2 + v**2 / (earth.g * earth.R)
+    rel = J_nl / J_lin - 1
+    # J is quadratic in a: twice the relative order of a, with a margin of 2.
+    assert abs(rel) < 4 * order, (rel, order)
+    assert order < 1e-2
+
+
+def test_linear_time_mean_square_matches_the_horizon_kernel():
+    # The exponential window e^{-t/T} from the quasi-steady start is the
+    # time-domain twin of band_mean_squares(horizon=T). For one realisation
+    # a(t) = sum_k A_k e^{i W_k t} + sum_nu B_nu e^{i w_nu t}, A_k = c_k G_acc(W_k),
+    # B_nu = -c_nu sum_k c_k/(W_k - w_nu) (the free modes the forcing excites,
+    # module docstring of _objectives), so its weighted mean square is exactly
+    # sum_jl X_j X_l^* / (1 - i (lam_j - lam_l) T). Its expectation over the
+    # Gaussian amplitudes, sum_k |c_k|^2 K(W_k; T), is the spectrum's integral
+    # up to the realisation's statistical error sd sqrt(sum (|c_k|^2 K_k)^2).
+    from schuler_jax._objectives import modal_coefficients
+
+    d = slow_gyro()
+    T = 150.0
+    lines = realise_lines(BAND, jax.random.PRNGKey(11), n_lines=24)
+    sc = TimeScenario(
+        DisturbedRest(LAT, lines),
+        (0.0, 7 * T),
+        n=int(7 * T * 8) + 1,
+        memory=T,
+        reference=sj.AtRest(LAT),
+    )
+    obj = TimeObjective({"swell": sc}, rtol=1e-8, atol=1e-13)
+    ms_time = float(eqx.filter_jit(lambda o, d: o(d))(obj, d))
+
+    w1, w2, c1, c2 = (complex(x) for x in modal_coefficients(d))
+    W, c = [complex(x) for x in lines.W], [complex(x) for x in lines.c]
+    lam = W + [w1, w2]
+    X = [ck * (c1 / (Wk - w1) + c2 / (Wk - w2)) for Wk, ck in zip(W, c, strict=True)]
+    X += [
+        -cn * sum(ck / (Wk - wn) for Wk, ck in zip(W, c, strict=True))
+        for wn, cn in ((w1, c1), (w2, c2))
+    ]
+    exact = sum(
+        Xj * Xl.conjugate() / (1 - 1j * (lj - ll).real * T)
+        for Xj, lj in zip(X, lam, strict=True)
+        for Xl, ll in zip(X, lam, strict=True)
+    ).real
+    # Truncation at 7 T (e^-7) and the frames' slow twist: well under 1 %.
+    assert ms_time == pytest.approx(exact, rel=0.01)
+
+    per_line = horizon_kernel(d, lines.W, T) * jnp.abs(lines.c) ** 2
+    expected = float(sj.band_mean_squares(d, BAND, horizon=T)["swell"])
+    sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
+    assert abs(float(jnp.sum(per_line)) - expected) < 4 * sigma
+    assert sigma < 0.5 * expected  # the comparison has teeth
+
+
+def test_jit_and_vmap_over_designs():
+    obj = TimeObjective(
+        {"swell": scenario(window=(2.0, 10.0), n=41)},
+        peak_weights={"swell": 1.0},
+        dt=0.01,
+        max_steps=2000,
+    )
+    base = slow_gyro()
+    zs = base.z_M * jnp.array([0.5, 1.0, 3.0])
+    batch = jax.vmap(lambda z: eqx.tree_at(lambda d: d.z_M, base, z))(zs)
+    f = eqx.filter_jit(lambda o, d: o(d))
+    many = eqx.filter_jit(eqx.filter_vmap(lambda d, o: o(d), in_axes=(0, None)))(
+        batch, obj
+    )
+    for i in range(3):
+        one = f(obj, eqx.tree_at(lambda d: d.z_M, base, zs[i]))
+        assert float(many[i]) == pytest.approx(float(one), rel=1e-10)
+    assert len({float(m) for m in many}) == 3  # the designs differ
+
+
+def test_soft_peak_is_a_smooth_lower_bound_of_the_max():
+    t = jnp.linspace(0.0, 1.0, 4001)
+    a2 = (2.0 * jnp.sin(2 * jnp.pi * 3 * t)) ** 2
+    w = jnp.full(t.shape, 1.0 / t.size)
+    assert float(soft_peak(a2, w, 2)) == pytest.approx(math.sqrt(2.0), rel=1e-3)
+    # Hoelder mean of |sin|: (Gamma((p+1)/2) / (sqrt(pi) Gamma(p/2 + 1)))^(1/p).
+    p = 16
+    c = math.exp(math.lgamma((p + 1) / 2) - math.lgamma(p / 2 + 1)) / math.sqrt(math.pi)
+    assert float(soft_peak(a2, w, p)) == pytest.approx(2.0 * c ** (1 / p), rel=1e-3)
+    peaks = [float(soft_peak(a2, w, q)) for q in (4, 16, 64, 256)]
+    assert all(b > a for a, b in zip(peaks, peaks[1:], strict=False))
+    assert peaks[-1] < 2.0 and peaks[-1] > 1.95
+    # Tiny values neither underflow nor lose the gradient.
+    g = jax.grad(lambda s: soft_peak(s**2 * a2, w, 64))(1e-100)
+    assert float(g) == pytest.approx(peaks[2], rel=1e-9)
+
+
+def test_spin_bounds_map_to_H0_and_unstable_boxes_are_refused():
+    base = sj.GyroPendulum.floated_gyro_vertical()
+    space = DesignSpace(
+        base, {"z_M/z_26": (0.5, 2.0), "spin": (500.0, 5000.0)}, rotor_C=1e-3
+    )
+    d = space.to_design(jnp.zeros(2))
+    assert float(d.H0) == pytest.approx(1e-3 * math.sqrt(500.0 * 5000.0), rel=1e-12)
+    assert jnp.allclose(space.from_design(d), 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="rotor_C"):
+        DesignSpace(base, {"spin": (500.0, 5000.0)})
+    with pytest.raises(ValueError, match="not both"):
+        DesignSpace(base, {"spin": (1.0, 2.0), "H0": (1.0, 2.0)}, rotor_C=1e-3)
+    # C > A with z_M too small: k < 0, and a spin too slow to stabilise it.
+    with pytest.raises(ValueError, match="unstable"):
+        DesignSpace(
+            base,
+            {"C": (5e-3, 7e-3), "z_M": (1e-10, 1e-9), "spin": (1e-3, 2e-3)},
+            rotor_C=1e-3,
+        )
+
+
+def test_bad_input_is_refused_before_any_work():
+    sc = scenario()
+    with pytest.raises(ValueError, match="before the simulation starts"):
+        scenario(window=(-1.0, 5.0))
+    with pytest.raises(ValueError, match="empty"):
+        scenario(window=(5.0, 5.0))
+    with pytest.raises(ValueError, match="memory"):
+        scenario(memory=-3.0)
+    with pytest.raises(ValueError, match=">= 0"):
+        TimeObjective({"s": sc}, weights={"s": -1.0})
+    with pytest.raises(ValueError, match=">= 0"):
+        TimeObjective({"s": sc}, peak_weights={"s": float("nan")})
+    with pytest.raises(ValueError, match="weight 0"):
+        TimeObjective({"s": sc}, weights={"s": 0.0})
+    with pytest.raises(ValueError, match="not in"):
+        TimeObjective({"s": sc}, weights={"t": 1.0})
+    with pytest.raises(ValueError, match="model"):
+        TimeObjective({"s": sc}, model="quadratic")
+    with pytest.raises(ValueError, match="even"):
+        TimeObjective({"s": sc}, p=3)
+    # No energy: a course without manoeuvres, a point at rest, a silent sea.
+    silent = realise_lines(BAND, jax.random.PRNGKey(0), n_lines=4)
+    silent = eqx.tree_at(lambda m: m.c, silent, 0 * silent.c)
+    for motion in (
+        sj.Course(LAT, speed=10.0),
+        sj.AtRest(LAT),
+        DisturbedRest(LAT, silent),
+        sj.Composite(sj.AtRest(LAT), (sj.GeographicDisturbance(silent),)),
+    ):
+        with pytest.raises(ValueError, match="no disturbance"):
+            TimeObjective({"s": TimeScenario(motion, (0.0, 10.0))})
+    # A zero-weight silent scenario is allowed next to a live one.
+    TimeObjective(
+        {"s": sc, "quiet": TimeScenario(sj.AtRest(LAT), (0.0, 1.0))},
+        weights={"s": 1.0},
+    )
