@@ -273,6 +273,12 @@ class DesignSpace(eqx.Module):
         $z_M = z_{\\nu=2}(H_0)$ is then nearly straight along the other axes
         ($z_{\\nu=2}/z_{26} = 1 + O(\\omega_S/\\omega_1)$), which an optimiser
         follows far more easily than the curved valley in $(z_M, H_0)$.
+        Instead of "H0" one may give "spin": the rotor spin rate $\\Omega_R$
+        [rad/s] of a rotor of axial inertia `rotor_C`, $H_0 = C_R\\Omega_R$
+        (`GyroPendulum.from_rotor`); bounds on "A" and "C" bound the rotor and
+        housing size.
+    - `rotor_C`: the rotor's axial moment of inertia $C_R$ [kg m^2], > 0;
+        needed with "spin".
 
     Every design in the box must be stable, else a `ValueError` (checked at
     the corners, which bound k and H0 for the fields allowed here).
@@ -282,16 +288,35 @@ class DesignSpace(eqx.Module):
     lower: jax.Array
     upper: jax.Array
     earth: Earth
+    rotor_C: jax.Array | None
     fields: tuple[str, ...] = eqx.field(static=True)
 
-    def __init__(self, base: GyroPendulum, bounds: dict, earth: Earth | None = None):
+    def __init__(
+        self,
+        base: GyroPendulum,
+        bounds: dict,
+        earth: Earth | None = None,
+        rotor_C: ScalarLike | None = None,
+    ):
         ensure_x64()
         self.earth = default_earth(earth)
-        allowed = ("z_M", "z_M/z_26", "H0", "A", "C", "m")
+        allowed = ("z_M", "z_M/z_26", "H0", "spin", "A", "C", "m")
         if not bounds:
             raise ValueError("`bounds` is empty: give at least one free field.")
         if "z_M" in bounds and "z_M/z_26" in bounds:
             raise ValueError("`bounds`: give `z_M` or `z_M/z_26`, not both.")
+        if "H0" in bounds and "spin" in bounds:
+            raise ValueError(
+                "`bounds`: give `H0` or `spin` (H0 = rotor_C spin), not both."
+            )
+        if "spin" in bounds and rotor_C is None:
+            raise ValueError(
+                "`bounds` has `spin` but `rotor_C` is not given: H0 = rotor_C * spin "
+                "needs the rotor's axial moment of inertia [kg m^2]."
+            )
+        self.rotor_C = (
+            None if rotor_C is None else positive("rotor_C", rotor_C, "kg m^2")
+        )
         for f, b in bounds.items():
             if f not in allowed:
                 raise ValueError(f"`bounds`: {f!r} is not a free field; use {allowed}.")
@@ -334,8 +359,10 @@ class DesignSpace(eqx.Module):
         """$\\theta$ (shape `(len(fields),)`) -> design."""
         logs = self.lower + (self.upper - self.lower) * jax.nn.sigmoid(theta)
         vals = dict(zip(self.fields, jnp.exp(logs), strict=True))
+        if "spin" in vals:
+            vals["H0"] = self.rotor_C * vals.pop("spin")
         d = self.base
-        fixed = [f for f in self.fields if f != "z_M/z_26"]
+        fixed = [f for f in vals if f != "z_M/z_26"]
         d = eqx.tree_at(
             lambda d: tuple(getattr(d, f) for f in fixed),
             d,
@@ -349,6 +376,8 @@ class DesignSpace(eqx.Module):
     def _coordinate(self, design, f):
         if f == "z_M/z_26":
             return design.z_M / fast_gyro_tuning(design, self.earth)
+        if f == "spin":
+            return design.H0 / self.rotor_C
         return getattr(design, f)
 
     def from_design(self, design: GyroPendulum) -> jax.Array:
