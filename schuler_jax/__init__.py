@@ -126,6 +126,13 @@ from ._study import (
     velocity_error as velocity_error,
     write_netcdf as write_netcdf,
 )
+from ._time_objectives import (
+    DisturbedRest as DisturbedRest,
+    TimeObjective as TimeObjective,
+    TimeScenario as TimeScenario,
+    nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
+    soft_peak as soft_peak,
+)
 from ._x64 import Float64RequiredError as Float64RequiredError, ensure_x64 as ensure_x64
 
 __version__ = importlib.metadata.version("schuler-jax")
