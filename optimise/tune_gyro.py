@@ -9,6 +9,16 @@ spectrum (manoeuvres, roll, vibration), and compares the optimum with the
 classical Schuler tunings. It shows progress, checkpoints (and resumes after an
 interruption), and writes `results.json` and three figures atomically into the
 output folder.
+
+`--model nonlinear` (or `linear-time`) tunes against the time-domain objective
+instead (`TimeObjective`: mean square of the acceleration-induced deviation,
+simulated with diffrax, through the nonlinear model (8) with the FastGyro
+solver, or the linear model (17)), on two short scenarios: a deterministic
+manoeuvre (a `Course` speeding up and turning) and a seeded realisation of the
+roll band (`DisturbedRest`), each measured against its undisturbed carrier.
+These runs take minutes (compilation of the simulation's gradient dominates);
+the landscape figure then shows the frequency-domain landscape with the
+time-domain optimiser's path.
 """
 
 import argparse
@@ -60,14 +70,31 @@ def parse(argv):
     )
     p.add_argument(
         "--model",
-        choices=("linear",),
+        choices=("linear", "linear-time", "nonlinear"),
         default="linear",
-        help="model the objective uses: the linear (17) frequency-domain objective "
-        "(the nonlinear model is validated against it; see notebooks/03)",
+        help="objective: 'linear' (default), the linear model (17) in the frequency "
+        "domain (exact, fast); 'linear-time', (17) simulated with diffrax on a "
+        "manoeuvre and a seeded roll realisation; 'nonlinear', the nonlinear model "
+        "(8) (FastGyro) on the same scenarios (minutes; see --span, --seed)",
+    )
+    p.add_argument(
+        "--span",
+        type=float,
+        default=40.0,
+        help="time-domain models: simulated span of each scenario [s] (%(default)s)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="time-domain models: seed of the roll realisation (%(default)s)",
     )
     p.add_argument("--optimiser", choices=("lbfgs", "adam"), default="lbfgs")
     p.add_argument(
-        "--steps", type=int, default=40, help="optimiser steps (%(default)s)"
+        "--steps",
+        type=int,
+        default=None,
+        help="optimiser steps (default 40; 8 for the time-domain models)",
     )
     p.add_argument("--lr", type=float, default=0.05, help="Adam learning rate")
     p.add_argument(
@@ -115,6 +142,8 @@ def build_problem(args):
         weights[k.strip()] = float(v)
     objective = FrequencyObjective(spectrum, weights, horizon=args.horizon_h * 3600.0)
     base = sj.GyroPendulum.floated_gyro_vertical(args.z0)
+    if args.model != "linear":
+        objective = (objective, time_objective(args, full))
     # z_M is optimised relative to the fast-gyro tuning (26), |H0|/(m sqrt(gR)):
     # in these coordinates the narrow Schuler valley is nearly straight.
     space = DesignSpace(
@@ -123,9 +152,40 @@ def build_problem(args):
             "z_M/z_26": _pair(args.z_ratio_bounds, "z-ratio-bounds"),
             "H0": _pair(args.h0_bounds, "h0-bounds"),
         },
-        earth=objective.earth,
+        earth=sj.Earth(),
     )
     return objective, space, base
+
+
+def time_objective(args, spectrum):
+    """The time-domain objective of `--model linear-time/nonlinear`: two short
+    scenarios at 45 deg N, each against its undisturbed carrier."""
+    from schuler_jax._spectrum import realise_lines
+    from schuler_jax._time_objectives import DisturbedRest, TimeObjective, TimeScenario
+
+    if not args.span > 0:
+        raise ValueError(f"`--span` must be > 0 s, got {args.span}.")
+    T = args.span
+    course = dict(lat=45.0, heading=0.0, speed=10.0)
+    manoeuvre = sj.Course(
+        **course,
+        speed_changes=(sj.SpeedChange(0.1 * T, 3.0, 0.3 * T),),
+        turns=(sj.Turn(0.4 * T, 20.0, rate=2.0, ramp=0.1 * T),),
+    )
+    roll = MixedSpectrum({"roll": spectrum.bands["roll"]})
+    lines = realise_lines(roll, jax.random.PRNGKey(args.seed), n_lines=16)
+    # Samples: the roll band's lines reach ~60 rad/s; 20 per second resolve them.
+    n = int(20 * T) + 1
+    scenarios = {
+        "manoeuvre": TimeScenario(
+            manoeuvre, (0.0, T), n=n, reference=sj.Course(**course)
+        ),
+        "roll": TimeScenario(
+            DisturbedRest(45.0, lines), (0.0, T), n=n, reference=sj.AtRest(45.0)
+        ),
+    }
+    model = "nonlinear" if args.model == "nonlinear" else "linear"
+    return TimeObjective(scenarios, model=model, rtol=1e-7, atol=1e-12)
 
 
 def describe(name, design, objective, earth):
@@ -166,12 +226,18 @@ def print_table(rows, bands):
 def main(argv=None) -> int:
     args = parse(argv)
     t_start = time.time()
+    if args.steps is None:
+        args.steps = 40 if args.model == "linear" else 8
     try:
         objective, space, base = build_problem(args)
     except ValueError as err:
         print(f"tune_gyro: error: {err}", file=sys.stderr)
         return 2
-    earth = objective.earth
+    # The frequency-domain objective draws the landscape in every case.
+    landscape = objective
+    if isinstance(objective, tuple):
+        landscape, objective = objective
+    earth = space.earth
     os.makedirs(args.out, exist_ok=True)
 
     # Optimise log-objective in log-parameters: the objective spans decades and
@@ -185,6 +251,8 @@ def main(argv=None) -> int:
         k: v
         for k, v in vars(args).items()
         if k not in ("out", "no_figures", "fresh", "grid")
+        # The frequency-domain run's key stays what it was before these options.
+        and not (args.model == "linear" and k in ("span", "seed"))
     }
     res = optimise(
         loss,
@@ -209,7 +277,7 @@ def main(argv=None) -> int:
         describe("optax optimum", best, objective, earth),
     ]
     print()
-    print_table(rows, list(objective.spectrum.bands))
+    print_table(rows, list(objective.bands(base)))
     rel = float(best.z_M / tn_best.z_M_nu2 - 1)
     print(
         f"\noptimum z_M vs the exact nu=2 tuning at its own H0: {rel:+.3e} relative; "
@@ -227,7 +295,7 @@ def main(argv=None) -> int:
     }
     atomic_write_json(os.path.join(args.out, "results.json"), results)
     if not args.no_figures:
-        figures(args, objective, space, base, best, schuler, path, earth)
+        figures(args, landscape, space, base, best, schuler, path, earth)
     print(
         f"wrote {args.out}/results.json" + ("" if args.no_figures else " and figures")
     )
