@@ -41,6 +41,7 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Complex, Float
 
 from ._closed_forms import modes
@@ -258,7 +259,7 @@ def compare_models(
     ts = jnp.asarray(ts, dtype=float)
     if ts.ndim != 1 or ts.shape[0] < 2:
         raise ValueError("`ts` must be a 1-D array of at least two save times.")
-    if is_concrete(ts) and not bool(jnp.all(jnp.diff(ts) > 0)):
+    if is_concrete(ts) and not np.all(np.diff(np.asarray(ts)) > 0):
         raise ValueError("`ts` must be strictly increasing.")
     md = modes(design, motion.earth)
     if is_concrete(md.stable) and not bool(md.stable):

@@ -177,6 +177,20 @@ def test_frame_twist_is_the_missing_rotation_of_the_east_north_axes(still):
     np.testing.assert_allclose(cmp.linear, correct, rtol=0, atol=1e-12)
     np.testing.assert_allclose(cmp.frame_twist, naive - correct, rtol=0, atol=1e-12)
     assert 0.1 < _peak(cmp.frame_twist) / abs(d0) < 0.15
+    # The comparison's figure: both models on top, every term on a log axis.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    fig = sj.plot_comparison(cmp, unit="mrad")
+    top, bottom = fig.axes
+    assert top.get_ylabel() == "deviation [mrad]" and bottom.get_yscale() == "log"
+    assert len(bottom.get_lines()) == 5 and bottom.get_xlabel() == "t [min]"
+    np.testing.assert_allclose(
+        bottom.get_lines()[4].get_ydata(),
+        np.abs(np.asarray(cmp.frame_twist)),
+        rtol=1e-15,
+    )
+    matplotlib.pyplot.close(fig)
 
 
 def test_base_model_is_simulate_linear_and_models_start_together(earth):
