@@ -90,7 +90,12 @@ def _value(loss, theta):
 
 @eqx.filter_jit
 def _step(loss, opt, theta, state):
-    value, grad = optax.value_and_grad_from_state(loss)(theta, state=state)
+    if optax.tree_utils.tree_get(state, "value") is None:
+        # No line search (Adam): nothing to reuse from the state.
+        value, grad = jax.value_and_grad(loss)(theta)
+    else:
+        # L-BFGS: its line search already evaluated the loss and gradient here.
+        value, grad = optax.value_and_grad_from_state(loss)(theta, state=state)
     updates, state = opt.update(
         grad, state, theta, value=value, grad=grad, value_fn=loss
     )
