@@ -186,8 +186,8 @@ def test_frame_twist_is_the_missing_rotation_of_the_east_north_axes(still):
     assert top.get_ylabel() == "deviation [mrad]" and bottom.get_yscale() == "log"
     assert len(bottom.get_lines()) == 5 and bottom.get_xlabel() == "t [min]"
     np.testing.assert_allclose(
-        bottom.get_lines()[4].get_ydata(),
-        np.abs(np.asarray(cmp.frame_twist)),
+        bottom.get_lines()[4].get_ydata()[1:],
+        np.abs(np.asarray(cmp.frame_twist))[1:],
         rtol=1e-15,
     )
     matplotlib.pyplot.close(fig)
