@@ -34,7 +34,7 @@ from ._closed_forms import fast_gyro_tuning, modes
 from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
 from ._earth import Earth, default_earth
-from ._validate import check, positive
+from ._validate import check, is_concrete, positive
 from ._x64 import ensure_x64
 
 # Default memory of four hours: about three Schuler periods.
@@ -222,12 +222,12 @@ class FrequencyObjective(eqx.Module):
             not isinstance(w, jax.core.Tracer) and float(w) == 0 for w in ws.values()
         ):
             raise ValueError("`weights`: every band has weight 0; nothing to optimise.")
-        energy = sum(
-            float(w) * float(spectrum.bands[k].variance())
-            for k, w in ws.items()
-            if not isinstance(w, jax.core.Tracer)
-        )
-        if energy == 0:
+        # Checked only where every weight and band variance is concrete: built
+        # under jit (a traced spectrum or weight), the check is skipped rather
+        # than mistaken for zero energy.
+        parts = [(w, spectrum.bands[k].variance()) for k, w in ws.items()]
+        concrete = all(is_concrete(w, v) for w, v in parts)
+        if concrete and sum(float(w) * float(v) for w, v in parts) == 0:
             raise ValueError(
                 "`spectrum`: the weighted bands carry no energy (all rms are 0); "
                 "the objective would be identically zero."

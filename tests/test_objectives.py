@@ -196,6 +196,21 @@ def test_bad_objective_input(spectrum):
         FrequencyObjective(spectrum, horizon=-1.0)
 
 
+def test_objective_built_under_jit_is_the_eager_one(spectrum):
+    # A spectrum scaled by a traced factor: its energy cannot be checked at
+    # trace time, and must not be mistaken for zero.
+    design = sj.GyroPendulum.floated_gyro_vertical()
+
+    @jax.jit
+    def f(scale):
+        scaled = spectrum.scaled(manoeuvre=scale, roll=scale, vibration=scale)
+        return FrequencyObjective(scaled)(design)
+
+    eager = FrequencyObjective(spectrum)(design)
+    np.testing.assert_allclose(f(1.0), eager, rtol=1e-13)
+    np.testing.assert_allclose(f(2.0), 4 * eager, rtol=1e-13)
+
+
 def test_bounds_that_exclude_stable_designs_are_refused():
     # C > A: the gravity-gradient moment makes k < 0 for tiny z_M; with a weak
     # rotor that corner is gyroscopically unstable.
