@@ -6,8 +6,10 @@ Run: `python bench/bench_objectives.py`. Prints, side by side in one run:
    is what reverse-mode AD charges for the gradient);
 2. time to the optimum of the main job's problem (z_M/z_26, H0 under the
    default ship spectrum) for optax L-BFGS with AD gradients, the same L-BFGS
-   fed central finite-difference gradients, and scipy.optimize L-BFGS-B on the
-   same jitted objective with scipy's own finite differences.
+   fed central finite-difference gradients (jitted and vmapped, as fair as
+   AD), and scipy.optimize L-BFGS-B on the same jitted objective with scipy's
+   own finite differences. Evaluation counts of the optax runs exclude the
+   line search's.
 
 Medians of repeats; compile time reported separately.
 """
@@ -75,30 +77,40 @@ def main():
     res = sj.optimise(loss, theta0, steps=40, progress=False)
     report("optax L-BFGS, AD gradients", res.theta, time.perf_counter() - t, 40)
 
-    # (b) the same optimiser fed central finite differences (2n evaluations).
+    # (b) the same optimiser fed central finite differences (2n evaluations
+    # per gradient), as fair as AD: the differences are one vmapped call and
+    # the whole step (differences, L-BFGS update, line search) is jitted.
     eps = 1e-6
-    n_eval = [0]
-
-    def fd_grad(th):
-        e = jnp.eye(th.size) * eps
-        n_eval[0] += 2 * th.size
-        return jnp.stack(
-            [(f(th + e[i]) - f(th - e[i])) / (2 * eps) for i in range(th.size)]
-        )
-
     opt = optax.lbfgs(
         linesearch=optax.scale_by_backtracking_linesearch(max_backtracking_steps=20)
     )
+
+    def fd_grad(th):
+        e = jnp.eye(th.size) * eps
+        return (jax.vmap(loss)(th + e) - jax.vmap(loss)(th - e)) / (2 * eps)
+
+    @eqx.filter_jit
+    def fd_step(th, state):
+        val, gr = loss(th), fd_grad(th)
+        upd, state = opt.update(gr, state, th, value=val, grad=gr, value_fn=loss)
+        return optax.apply_updates(th, upd), state
+
     with jax.numpy_dtype_promotion("standard"):
-        th, state = theta0, opt.init(theta0)
+
+        def fd_run():
+            th, state = theta0, opt.init(theta0)
+            for _ in range(40):
+                th, state = fd_step(th, state)
+            return jax.block_until_ready(th)
+
+        fd_run()  # compile
         t = time.perf_counter()
-        for _ in range(40):
-            val = f(th)
-            gr = fd_grad(th)
-            upd, state = opt.update(gr, state, th, value=val, grad=gr, value_fn=f)
-            th = optax.apply_updates(th, upd)
+        th = fd_run()
         report(
-            "optax L-BFGS, finite differences", th, time.perf_counter() - t, n_eval[0]
+            "optax L-BFGS, jitted central FD",
+            th,
+            time.perf_counter() - t,
+            40 * (2 * theta0.size + 1),
         )
 
     # (c) scipy.optimize L-BFGS-B with its own finite differences.
