@@ -220,6 +220,8 @@ def test_bounds_that_exclude_stable_designs_are_refused():
     with pytest.raises(ValueError, match="0 < lower < upper"):
         DesignSpace(top_heavy, {"z_M": (1e-3, 1e-4)})
     with pytest.raises(ValueError, match="not a free field"):
+        DesignSpace(top_heavy, {"speed": (1.0, 2.0)})
+    with pytest.raises(ValueError, match="`rotor_C` is not given"):
         DesignSpace(top_heavy, {"spin": (1.0, 2.0)})
 
 
