@@ -83,6 +83,11 @@ def atomic_write_json(path: str, obj) -> None:
     _atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
+def _strong(x):
+    """`x` without a weak type (same value and dtype)."""
+    return jnp.array(x, dtype=jnp.result_type(x)) if eqx.is_array(x) else x
+
+
 @eqx.filter_jit
 def _value(loss, theta):
     return loss(theta)
@@ -173,7 +178,10 @@ def optimise(
                 default=str,
             ).encode()
         ).hexdigest()
-        state = opt.init(theta0)
+        # Strong types: optax's init gives some scalars weak types that its
+        # update makes strong, so the second step would compile `_step` again
+        # (twice the compile time, minutes for a time-domain objective).
+        state = jax.tree.map(_strong, opt.init(theta0))
         path = np.full((steps + 1, theta0.size), np.nan)
         values = np.full(steps + 1, np.nan)
         path[0] = np.asarray(theta0)
