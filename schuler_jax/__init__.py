@@ -63,6 +63,7 @@ from ._motion import (
     Composite as Composite,
     Course as Course,
     GeographicDisturbance as GeographicDisturbance,
+    GreatCircleCourse as GreatCircleCourse,
     Heave as Heave,
     HorizontalKinematics as HorizontalKinematics,
     Pitch as Pitch,

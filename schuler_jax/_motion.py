@@ -657,6 +657,149 @@ def great_circle(
     return Course(lat, lon, heading, speed, speed_changes, (), earth)
 
 
+def _smoothstep_rate(x):
+    """Derivative of the quintic smoothstep, $30x^2(1 - x)^2$ on [0, 1], else 0."""
+    xc = jnp.clip(x, 0.0, 1.0)
+    return 30.0 * xc**2 * (1.0 - xc) ** 2
+
+
+class GreatCircleCourse(AbstractMotion):
+    """A great-circle course with smooth speed changes, in CLOSED FORM: the
+    same track as `great_circle` (a `Course` without turns), but position,
+    velocity and acceleration are explicit formulas, with no quadrature and no
+    nested autodiff, so simulations through it (and their gradients) compile
+    in seconds. The cheap manoeuvre motion for time-domain objectives.
+
+    With the start point $n_0$, the unit East/North vectors $e_0$, $u_0$
+    there, and the initial direction $f_0 = \\sin\\chi\\,e_0 + \\cos\\chi\\,u_0$
+    (heading $\\chi$ clockwise from North), in Earth-fixed axes:
+
+    - speed $V(t) = V_0 + \\sum_j \\Delta V_j S((t - t_j)/\\tau_j)$ (quintic
+      smoothstep S, as `SpeedChange`), rate
+      $\\dot V = \\sum_j (\\Delta V_j/\\tau_j) S'((t - t_j)/\\tau_j)$;
+    - arc length $s(t) = V_0 t + \\sum_j \\Delta V_j\\tau_j
+      [S_1((t - t_j)/\\tau_j) - S_1(-t_j/\\tau_j)]$ ($S_1 = \\int_0 S$, exact),
+      angle $\\sigma = s/R$;
+    - $p = R(\\cos\\sigma\\,n_0 + \\sin\\sigma\\,f_0)$, $\\dot p = V f$ with the
+      direction of travel $f = -\\sin\\sigma\\,n_0 + \\cos\\sigma\\,f_0$, and
+      $\\ddot p = \\dot V f - (V^2/R)\\,p/R$.
+
+    Inertial (Earth rotation $\\Omega\\hat z$): $R = \\mathrm{Rot}_z(\\Omega t)p$,
+    $v = \\mathrm{Rot}_z(\\Omega t)[\\dot p + \\Omega\\hat z\\times p]$,
+    $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p
+    + \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$, all exact; $|R| = R$.
+
+    **Arguments:** as `great_circle`: `lat`, `lon` [deg] (geocentric, at
+    t = 0), `heading` [deg, clockwise from North], `speed` [m/s] >= 0,
+    `speed_changes` (a tuple of `SpeedChange`), `earth`.
+
+    `steady()` is the same course at the constant initial speed: the
+    undisturbed carrier, with the same pytree structure (the natural
+    `reference` of a `TimeScenario`, simulated in one batch with it).
+    """
+
+    lat_deg: Scalar
+    lon_deg: Scalar
+    heading_deg: Scalar
+    speed: Scalar
+    sc_start: Array
+    sc_delta: Array
+    sc_duration: Array
+    earth: Earth
+
+    def __init__(
+        self,
+        lat: ScalarLike,
+        lon: ScalarLike = 0.0,
+        heading: ScalarLike = 0.0,
+        speed: ScalarLike = 10.0,
+        speed_changes: tuple[SpeedChange, ...] = (),
+        earth: Earth | None = None,
+    ):
+        self.lat_deg = _latitude("lat", lat)
+        self.lon_deg = finite("lon", lon, "deg")
+        self.heading_deg = finite("heading", heading, "deg")
+        speed = finite("speed", speed, "m/s")
+        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
+        self.sc_start, delta, self.sc_duration = _stack(
+            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
+        )
+        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        self.earth = default_earth(earth)
+
+    def steady(self) -> "GreatCircleCourse":
+        """The same course without its speed changes (all $\\Delta V_j = 0$)."""
+        return eqx.tree_at(lambda m: m.sc_delta, self, jnp.zeros_like(self.sc_delta))
+
+    def speed_at(self, t: ScalarLike) -> Scalar:
+        """Speed over ground $V(t)$ [m/s]."""
+        return _speed_profile(
+            self.speed, self.sc_start, self.sc_delta, self.sc_duration, t
+        )
+
+    def distance(self, t: ScalarLike) -> Scalar:
+        """Arc length sailed since t = 0, $s(t)$ [m] (closed form)."""
+        T = self.sc_duration
+        jump = _smoothstep_integral((t - self.sc_start) / T) - _smoothstep_integral(
+            -self.sc_start / T
+        )
+        return self.speed * t + jnp.sum(self.sc_delta * T * jump)
+
+    def _fixed(self, t):
+        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ [m, m/s, m/s^2]."""
+        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        chi = jnp.deg2rad(self.heading_deg)
+        n0 = geocentric_unit(lat, lon)
+        e0, u0 = _east_north(lon, lat)
+        f0 = jnp.sin(chi) * e0 + jnp.cos(chi) * u0
+        R = self.earth.R
+        sigma = self.distance(t) / R
+        c, s = jnp.cos(sigma), jnp.sin(sigma)
+        n = c * n0 + s * f0
+        f = -s * n0 + c * f0
+        V = self.speed_at(t)
+        T = self.sc_duration
+        Vdot = jnp.sum(self.sc_delta / T * _smoothstep_rate((t - self.sc_start) / T))
+        return R * n, V * f, Vdot * f - (V**2 / R) * n
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, _, _ = self._fixed(t)
+        return _rot_z(self.earth.Omega * t, p)
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, _ = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        return _rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, pdd = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
+        return _rot_z(self.earth.Omega * t, a)
+
+    def n(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, _, _ = self._fixed(t)
+        return _rot_z(self.earth.Omega * t, p / self.earth.R)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        chi = jnp.deg2rad(self.heading_deg)
+        n0 = geocentric_unit(lat, lon)
+        e0, u0 = _east_north(lon, lat)
+        f0 = jnp.sin(chi) * e0 + jnp.cos(chi) * u0
+        sigma = self.distance(t) / self.earth.R
+        f = -jnp.sin(sigma) * n0 + jnp.cos(sigma) * f0
+        return _rot_z(self.earth.Omega * t, f)
+
+    def _psi_breakpoints(self) -> Array:
+        return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])
+
+
 def _merc(lat):
     """Mercator ordinate $\\mathrm{atanh}(\\sin\\varphi)$ [-]."""
     return jnp.arctanh(jnp.sin(lat))
@@ -1180,6 +1323,7 @@ __all__ = [
     "Composite",
     "Course",
     "GeographicDisturbance",
+    "GreatCircleCourse",
     "Heave",
     "Pitch",
     "RecordedTrack",

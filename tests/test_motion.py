@@ -108,6 +108,37 @@ def test_great_circle_exact(great):
         np.testing.assert_allclose(a, a_cf, atol=1e-13)
 
 
+def test_great_circle_course_is_the_course_in_closed_form(great):
+    # The same great circle as `Course` (its quadrature and exponential map),
+    # with closed-form v and vdot equal to autodiff of its own position.
+    m = sj.GreatCircleCourse(
+        40.0, 10.0, 60.0, 12.0, (sj.SpeedChange(100.0, -4.0, 200.0),)
+    )
+    ad = jax.jit(
+        lambda m, t: (
+            jax.jacfwd(m.position)(t),
+            jax.jacfwd(jax.jacfwd(m.position))(t),
+        )
+    )
+    e = m.earth
+    for t in (0.0, 150.0, 250.0, 3600.0):
+        r, v, a = kin(m, t)
+        tols = (1e-6, 1e-9, 1e-11)  # m, m/s, m/s^2
+        for x, y, tol in zip((r, v, a), kin(great, t), tols, strict=True):
+            np.testing.assert_allclose(x, y, rtol=0, atol=tol)
+        dv, da = ad(m, _f(t))
+        np.testing.assert_allclose(dv, v, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(da, a, rtol=0, atol=1e-11)
+        vrel = v - jnp.cross(OMEGA_Z(e), r)
+        assert float(vrel @ m.forward(t)) == pytest.approx(float(m.speed_at(t)))
+        assert abs(horizontal(m, t).psi - horizontal(great, t).psi) < 1e-12
+    # s = V0 t + dV (t - start - duration/2) once the change is over.
+    assert float(m.distance(400.0)) == pytest.approx(12 * 400 - 4 * 200, rel=1e-14)
+    steady = m.steady()
+    assert float(steady.speed_at(400.0)) == 12.0
+    assert float(steady.distance(400.0)) == pytest.approx(4800.0, rel=1e-14)
+
+
 def test_course_derivatives_exact(course):
     # v and vdot (autodiff through the exact-derivative quadrature) agree with
     # central differences of R(t) and v(t), during the turn and the speed change.
