@@ -269,23 +269,49 @@ def _transported(motion: AbstractMotion, t, psi):
 
 
 class _Field(eqx.Module):
-    """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi)."""
+    """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi).
+
+    Split as $f(t, y) = \\mathrm{rate}(y, \\mathrm{kinematics}(t))$, the
+    interface through which `FastGyro` evaluates the carrier's kinematics once
+    per step, batched over its stage times, with their exact time derivative
+    (a plain exponential Rosenbrock solver for (17) with `project=False`)."""
 
     design: GyroPendulum
     motion: AbstractMotion
 
-    def __call__(self, t, y, args):
+    def kinematics(self, t):
+        """The forcing of (17) at `t`, packed real: Re, Im of the inertial
+        horizontal $v$ [m/s] and $\\dot v$ [m/s^2] and the twist rate $w_z$
+        [rad/s]; East/North axes (turned to the transported frame by the
+        state's $\\psi$ in `rate`), or the transported frame for a motion with
+        its own `horizontal`."""
+        if _has_own_horizontal(self.motion):
+            hk = self.motion.horizontal(t)
+            v, vdot, wz = hk.v, hk.vdot, hk.twist
+        else:
+            v, vdot, wz = _east_north_kinematics(self.motion, t)
+        return jnp.stack([v.real, v.imag, vdot.real, vdot.imag, wz])
+
+    def rate(self, y, kin):
         d = self.design
         earth = self.motion.earth
         A, H0, R = d.A, d.H0, earth.R
         k = stiffness(d, earth)
-        v, vdot, psi_dot, _ = _transported(self.motion, t, y[4])
+        v = jax.lax.complex(kin[0], kin[1])
+        vdot = jax.lax.complex(kin[2], kin[3])
+        if not _has_own_horizontal(self.motion):
+            rot = _cis(-y[4])  # East/North -> transported frame
+            v, vdot = rot * v, rot * vdot
+        psi_dot = -kin[4]
         f = _c(d.m * d.z_M - A / R) * vdot + 1j * _c(H0 / R) * v
         dd = jax.lax.complex(y[0], y[1])
         ddot = jax.lax.complex(y[2], y[3])
         # A d'' = f + i H0 d' - k d, eq. (17).
         dddot = (f + 1j * _c(H0) * ddot - _c(k) * dd) / _c(A)
         return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
+
+    def __call__(self, t, y, args):
+        return self.rate(y, self.kinematics(t))
 
 
 def simulate_linear(
