@@ -57,6 +57,7 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+from jax.flatten_util import ravel_pytree
 from jaxtyping import Array, Float
 
 from ._closed_forms import stiffness
@@ -69,6 +70,7 @@ from ._motion import (
     Composite,
     Course,
     GeographicDisturbance,
+    GreatCircleCourse,
     Roll,
     Vibration,
     _east_north,
@@ -78,6 +80,7 @@ from ._motion import (
 from ._x64 import ensure_x64
 
 MODELS = ("linear", "nonlinear")
+GRADIENTS = ("forward", "reverse")
 
 
 def soft_peak(x2: Float[Array, " n"], weights: Float[Array, " n"], p: int) -> Scalar:
@@ -114,8 +117,9 @@ class TimeScenario(eqx.Module):
     - `n`: samples in the window (static), enough to resolve the fastest period
         (nutation, highest line of the motion): at least ~8 per period.
     - `memory`: `None` (uniform weights) or T [s]: weights $e^{-(t - t_0)/T}$.
-    - `reference`: optional undisturbed carrier (e.g. `AtRest(lat)` for a
-        `DisturbedRest`, or the `Course` without its manoeuvres). Then the
+    - `reference`: optional undisturbed carrier (e.g. `DisturbedRest.undisturbed()`
+        or `AtRest(lat)` for a `DisturbedRest`, `GreatCircleCourse.steady()`, or
+        the `Course` without its manoeuvres). Then the
         scenario measures $a(\\text{motion}) - a(\\text{reference})$, each from
         its own quasi-steady start: the deviation the disturbance causes. For
         (17) this removes the at-rest residual (the nutation and plumb-line
@@ -123,7 +127,10 @@ class TimeScenario(eqx.Module):
         the quasi-steady start); for (8) it also removes the nonlinear
         correction of the steady Earth-rate velocity term (module docstring),
         leaving $a_{NL} - a$ of relative order $|d|^2 + |v|^2/(gR)$ OF THE
-        DISTURBANCE'S OWN RESPONSE. Costs a second simulation.
+        DISTURBANCE'S OWN RESPONSE. Costs a second simulation; a reference
+        with the motion's own type and array shapes (`undisturbed()`,
+        `steady()`) is simulated in ONE batch with it (`jax.vmap`), which
+        compiles once.
 
     Bad windows (`t_start < t0`, `t_end <= t_start`, non-finite) raise
     `ValueError` here, before any simulation.
@@ -233,6 +240,14 @@ class DisturbedRest(AbstractMotion):
         self.lat_deg, self.lon_deg, self.earth = rest.lat_deg, rest.lon_deg, rest.earth
         self.multisine = multisine
 
+    def undisturbed(self) -> "DisturbedRest":
+        """The same point without the disturbance (all amplitudes zero): the
+        kinematics of `AtRest(lat, lon)`, with this motion's pytree structure
+        (the natural `reference` of a `TimeScenario`, simulated in one batch
+        with it)."""
+        ms = self.multisine
+        return eqx.tree_at(lambda m: m.multisine.c, self, jnp.zeros_like(ms.c))
+
     def _fixed(self, t):
         lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
         n0 = geocentric_unit(lat, lon)
@@ -284,6 +299,10 @@ def _no_energy_reason(motion) -> str | None:
         if zero(motion.sc_delta) and zero(motion.turn_angle):
             return "a Course without speed changes or turns"
         return None
+    if isinstance(motion, GreatCircleCourse):
+        if zero(motion.sc_delta):
+            return "a GreatCircleCourse without speed changes"
+        return None
     if isinstance(motion, Composite):
         inner = _no_energy_reason(motion.carrier)
         for p in motion.perturbations:
@@ -326,13 +345,24 @@ class TimeObjective(eqx.Module):
         the exact derivative of the discrete map (what the gradient tests
         check against finite differences); with the adaptive controller the
         gradient ignores the step-size choices, an error below the tolerance.
+    - `gradient`: how `jax.grad` of the objective is computed (static).
+        "forward" (default): in forward mode inside a custom VJP, one tangent
+        per differentiated design parameter (`jax.jacfwd` through
+        `diffrax.ForwardMode`): `jax.grad`/`value_and_grad` of `J(design)`
+        work as usual, compile 2-3x faster than reverse mode through diffrax's
+        checkpointed adjoint and, for the 2-5 parameters of a design, cost
+        about as much to run. Only the design can be differentiated
+        (differentiating with respect to anything else, e.g. a scenario's
+        parameters, raises) and forward-mode transforms (`jax.jvp`) of `J`
+        are not available. "reverse": reverse mode through
+        `diffrax.RecursiveCheckpointAdjoint`, with respect to anything.
 
     Calling it on a design returns $J$; `rms(design)` gives $\\sqrt{J}$ [rad];
     `terms(design)` the unweighted mean square and soft peak of each scenario;
-    `bands(design)` the unweighted mean squares (as `FrequencyObjective.bands`).
-    Differentiable (reverse mode through diffrax's checkpointed adjoint), and
-    jit- and vmap-able over designs; a solver failure raises (under jit, at run
-    time).
+    `bands(design)` the unweighted mean squares (as `FrequencyObjective.bands`;
+    `terms` and `bands` are differentiable in reverse mode, whatever
+    `gradient`). `J` is differentiable (see `gradient`), and jit- and
+    vmap-able over designs; a solver failure raises (under jit, at run time).
 
     Bad input (negative or all-zero weights, unknown scenario names, a scenario
     that carries no disturbance, a bad `model` or `p`) raises `ValueError` here,
@@ -349,6 +379,7 @@ class TimeObjective(eqx.Module):
     p: int = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
     dt: float | None = eqx.field(static=True)
+    gradient: str = eqx.field(static=True)
 
     def __init__(
         self,
@@ -362,6 +393,7 @@ class TimeObjective(eqx.Module):
         solver: diffrax.AbstractSolver | None = None,
         max_steps: int = 200_000,
         dt: float | None = None,
+        gradient: str = "forward",
     ):
         ensure_x64()
         if not isinstance(scenarios, dict) or not scenarios:
@@ -375,6 +407,10 @@ class TimeObjective(eqx.Module):
                 )
         if model not in MODELS:
             raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
+        if gradient not in GRADIENTS:
+            raise ValueError(
+                f"`gradient` must be one of {GRADIENTS}, got {gradient!r}."
+            )
         if int(p) != p or p < 2 or p % 2:
             raise ValueError(f"`p` must be an even integer >= 2, got {p!r}.")
         names = list(scenarios)
@@ -408,32 +444,57 @@ class TimeObjective(eqx.Module):
         if dt is not None and not (float(dt) > 0 and math.isfinite(float(dt))):
             raise ValueError(f"`dt` must be > 0 s, got {dt}.")
         self.dt = None if dt is None else float(dt)
+        self.gradient = gradient
 
     # -- one scenario -------------------------------------------------------
 
-    def deviation(self, design: GyroPendulum, name: str) -> Array:
+    def deviation(
+        self, design: GyroPendulum, name: str, *, forward_mode: bool = False
+    ) -> Array:
         """The acceleration-induced deviation $a$ at the window's samples of
         scenario `name` [rad] (complex; transported frame for "linear",
-        East + i North for "nonlinear": $|a|$ is the same either way)."""
+        East + i North for "nonlinear": $|a|$ is the same either way).
+        `forward_mode`: simulate with `diffrax.ForwardMode` (differentiable by
+        `jax.jvp` only) instead of the checkpointed reverse-mode adjoint."""
         s = self.scenarios[name]
-        term = (
+        model = (
             _linear_acceleration_term
             if self.model == "linear"
             else _nonlinear_acceleration_term
         )
-        a = term(design, s.motion, s, self)
-        if s.reference is not None:
-            a = a - term(design, s.reference, s, self)
-        return a
+        adjoint = (
+            diffrax.ForwardMode()
+            if forward_mode
+            else diffrax.RecursiveCheckpointAdjoint()
+        )
 
-    def terms(self, design: GyroPendulum) -> dict[str, tuple[Scalar, Scalar]]:
+        def term(design, motion, s, obj):
+            return model(design, motion, s, obj, adjoint)
+
+        if s.reference is None:
+            return term(design, s.motion, s, self)
+        pair = _stack_pair(s.motion, s.reference)
+        if pair is None:
+            return term(design, s.motion, s, self) - term(design, s.reference, s, self)
+        # Same pytree structure: ONE batched simulation of both (half the
+        # compile time of two, and one set of steps under a constant dt).
+        dynamic, static = pair
+        a2 = jax.vmap(lambda dyn: term(design, eqx.combine(dyn, static), s, self))(
+            dynamic
+        )
+        return a2[0] - a2[1]
+
+    def terms(
+        self, design: GyroPendulum, *, forward_mode: bool = False
+    ) -> dict[str, tuple[Scalar, Scalar]]:
         """dict name -> (mean square [rad^2], soft peak [rad]), unweighted; one
-        simulation per scenario with a nonzero weight (others are skipped)."""
+        simulation per scenario with a nonzero weight (others are skipped);
+        `forward_mode` as in `deviation`."""
         out = {}
         for k, s in self.scenarios.items():
             if not (self.weights[k] > 0 or self.peak_weights[k] > 0):
                 continue
-            a = self.deviation(design, k)
+            a = self.deviation(design, k, forward_mode=forward_mode)
             # |a|^2 as re^2 + im^2: smooth at a = 0, where |a| is not.
             x2 = jnp.real(a) ** 2 + jnp.imag(a) ** 2
             ms = jnp.sum(s.mean_weights() * x2)
@@ -446,14 +507,88 @@ class TimeObjective(eqx.Module):
         return {k: v[0] for k, v in self.terms(design).items()}
 
     def __call__(self, design: GyroPendulum) -> Scalar:
+        return self.evaluate(design)[0]
+
+    def evaluate(
+        self, design: GyroPendulum
+    ) -> tuple[Scalar, dict[str, tuple[Scalar, Scalar]]]:
+        """`(J, terms(design))` from the same simulations. $J$ is differentiable
+        as `gradient` says; the terms are auxiliary output (with
+        `gradient="forward"`, differentiating them raises: use `terms`)."""
+        if self.gradient == "forward":
+            return _forward_mode_evaluate(design, self)
+        return self._evaluate(design, forward_mode=False)
+
+    def _evaluate(self, design: GyroPendulum, *, forward_mode: bool):
+        terms = self.terms(design, forward_mode=forward_mode)
         J = jnp.zeros(())
-        for k, (ms, peak) in self.terms(design).items():
+        for k, (ms, peak) in terms.items():
             J = J + self.weights[k] * ms + self.peak_weights[k] * peak**2
-        return J
+        return J, terms
 
     def rms(self, design: GyroPendulum) -> Scalar:
         """$\\sqrt{J}$ [rad]."""
         return jnp.sqrt(self(design))
+
+
+@eqx.filter_custom_vjp
+def _forward_mode_evaluate(design, obj):
+    """`TimeObjective.evaluate` whose reverse-mode derivative (of $J$) is
+    computed in forward mode (`gradient="forward"`)."""
+    return obj._evaluate(design, forward_mode=True)
+
+
+@_forward_mode_evaluate.def_fwd
+def _forward_mode_evaluate_fwd(perturbed, design, obj):
+    # J, the terms, and dJ/d(perturbed leaves of the design), raveled, by
+    # jax.jacfwd: one tangent per perturbed scalar, all in one batch.
+    diff, rest = eqx.partition(design, perturbed)
+    flat, unravel = ravel_pytree(diff)
+
+    def value(x):
+        out = obj._evaluate(eqx.combine(unravel(x), rest), forward_mode=True)
+        return out[0], out
+
+    grad, out = jax.jacfwd(value, has_aux=True)(flat)
+    return out, grad
+
+
+@_forward_mode_evaluate.def_bwd
+def _forward_mode_evaluate_bwd(grad, g_out, perturbed, design, obj):
+    g_J, g_terms = g_out
+    if any(g is not None for g in jax.tree.leaves(g_terms, is_leaf=_is_none)):
+        raise ValueError(
+            "`TimeObjective(gradient='forward')`: only J is differentiable "
+            "through `evaluate`; differentiate `terms` (reverse mode) instead."
+        )
+    diff, _ = eqx.partition(design, perturbed)
+    if g_J is None:
+        return jax.tree.map(lambda _: None, diff)
+    _, unravel = ravel_pytree(diff)
+    return unravel(g_J * grad)
+
+
+def _is_none(x):
+    return x is None
+
+
+def _stack_pair(motion, reference):
+    """`(dynamic, static)` with the arrays of `motion` and `reference` stacked
+    along a new leading axis, if both have the same type, static parts and
+    array shapes (e.g. a `DisturbedRest` and its `undisturbed()` carrier);
+    else None."""
+    dm, sm = eqx.partition(motion, eqx.is_array)
+    dr, sr = eqx.partition(reference, eqx.is_array)
+    if jax.tree.structure(dm) != jax.tree.structure(dr):
+        return None
+    if not eqx.tree_equal(sm, sr):
+        return None
+    lm, lr = jax.tree.leaves(dm), jax.tree.leaves(dr)
+    if any(
+        a.shape != b.shape or a.dtype != b.dtype for a, b in zip(lm, lr, strict=True)
+    ):
+        return None
+    return jax.tree.map(lambda a, b: jnp.stack([a, b]), dm, dr), sm
 
 
 def _check_weights(what, weights, names):
@@ -485,7 +620,7 @@ def _controller(obj):
     return {"stepsize_controller": diffrax.PIDController(rtol=obj.rtol, atol=obj.atol)}
 
 
-def _linear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
+def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> Array:
     """`LinearSolution.acceleration_term` of (17) at the window's samples, from
     the quasi-steady state at `s.t0`."""
     from ._linear import simulate_linear
@@ -498,6 +633,7 @@ def _linear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
         s.t_end,
         saveat=diffrax.SaveAt(ts=s.ts),
         max_steps=obj.max_steps,
+        adjoint=adjoint,
         **_controller(obj),
         **kw,
     )
@@ -528,7 +664,9 @@ def nonlinear_quasi_steady_state(design: GyroPendulum, motion: AbstractMotion, t
     return e0, ndot0 - (dvec @ ndot0) * n0
 
 
-def _nonlinear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
+def _nonlinear_acceleration_term(
+    design, motion, s: TimeScenario, obj, adjoint
+) -> Array:
     """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
     samples, East + i North [rad]."""
     from ._nonlinear import simulate_nonlinear
@@ -545,6 +683,7 @@ def _nonlinear_acceleration_term(design, motion, s: TimeScenario, obj) -> Array:
         solver=obj.solver,
         **_controller(obj),
         max_steps=obj.max_steps,
+        adjoint=adjoint,
         e0=e0,
         edot0=edot0,
     )

@@ -3,9 +3,16 @@ linear time-domain mean square vs the frequency-domain kernel on a seeded
 realisation, nonlinear vs linear agreement, jit/vmap over designs, the soft
 peak, rotor-spin bounds, and bad input before any work.
 
-Compilation dominates: one jitted value-and-gradient (linear) is shared by the
-gradient, agreement and finite-difference evaluations; the nonlinear gradient
-test (FastGyro's reverse pass compiles for ~35 s) is marked `slow`.
+Compilation dominates, so every simulation test shares ONE pytree structure
+per model: the same closed-form realisation motion (`DisturbedRest`, its
+`undisturbed()` reference simulated in the same vmapped batch), the same
+sample count, memory as an array, constant steps, and the same weights (the
+window's times are arrays: a shorter window reuses the compilation and runs
+fewer steps). One jitted linear value-and-gradient (forward mode,
+`gradient="forward"`) serves the gradient, agreement, kernel and vmap tests;
+one vmapped forward serves the linear central differences and the vmap test;
+one nonlinear forward the agreement test. The nonlinear gradient test
+(FastGyro's forward-mode gradient compiles for ~20 s) is marked `slow`.
 """
 
 import math
@@ -32,6 +39,15 @@ pytestmark = pytest.mark.filterwarnings("ignore:Complex dtype support in Diffrax
 LAT = 45.0
 # A narrow band around 8 s (0.28-2.1 rad/s): cheap lines to resolve.
 BAND = MixedSpectrum({"swell": LogNormalBand(rms=0.05, period=8.0, width=0.15)})
+# Memory of the exponential window [s], and the samples: 8 per second over
+# the kernel test's window (0, 7 T), >= 10 per nutation period (1.3 s).
+T = 20.0
+N = int(7 * T * 8) + 1
+# Constant steps [s]: the objective is then a smooth function of the design
+# and AD gives the exact derivative of the discrete map. Tsit5 at 0.05 s
+# (h w_nut = 0.25) is within 1e-5 of 0.01 s; FastGyro steps over the nutation.
+DT = {"linear": 0.05, "nonlinear": 0.1}
+SHORT = (0.0, 20.0)  # window of the gradient and agreement tests [s]
 
 
 def slow_gyro():
@@ -41,39 +57,29 @@ def slow_gyro():
     return g.replace(z_M=sj.tuning(g).z_M_nu2)
 
 
-def scenario(n_lines=12, window=(5.0, 25.0), n=101, **kw):
-    lines = realise_lines(BAND, jax.random.PRNGKey(3), n_lines=n_lines)
+def lines():
+    return realise_lines(BAND, jax.random.PRNGKey(11), n_lines=24)
+
+
+def scenario(window=SHORT, n=N, memory=T):
+    motion = DisturbedRest(LAT, lines())
     return TimeScenario(
-        DisturbedRest(LAT, lines), window, n=n, reference=sj.AtRest(LAT), **kw
+        motion, window, n=n, memory=memory, reference=motion.undisturbed()
     )
 
 
-def with_params(design, x):
-    return eqx.tree_at(lambda d: (d.z_M, d.H0), design, (x[0], x[1]))
-
-
-def objective(model):
-    # Constant steps: the objective is then a smooth function of the design
-    # and AD gives the exact derivative of the discrete map.
-    dt = {"linear": 0.01, "nonlinear": 0.05}[model]
+def objective(model, window=SHORT):
     return TimeObjective(
-        {"swell": scenario()},
+        {"swell": scenario(window)},
         peak_weights={"swell": 0.5},
         model=model,
-        dt=dt,
-        max_steps=4000,
+        dt=DT[model],
+        max_steps=3000,
     )
 
 
-_value = eqx.filter_jit(lambda x, o: o(with_params(slow_gyro(), x)))
-_value_and_grad = eqx.filter_jit(
-    jax.value_and_grad(lambda x, o: o(with_params(slow_gyro(), x)))
-)
-
-
-@pytest.fixture(scope="module")
-def linear_problem():
-    return objective("linear")
+def with_params(x):
+    return eqx.tree_at(lambda d: (d.z_M, d.H0), slow_gyro(), (x[0], x[1]))
 
 
 def x0():
@@ -81,41 +87,79 @@ def x0():
     return jnp.array([d.z_M, d.H0])
 
 
-def check_gradient(obj, f):
+# (J, terms), dJ/dx: one compilation per model.
+_value_and_grad = eqx.filter_jit(
+    jax.value_and_grad(lambda x, o: o.evaluate(with_params(x)), has_aux=True)
+)
+# J alone (the nonlinear agreement test, without the gradient's compile).
+_value = eqx.filter_jit(lambda x, o: o(with_params(x)))
+# J at a batch of designs (8: the Richardson central differences in 2 params).
+_batch = eqx.filter_jit(
+    eqx.filter_vmap(lambda x, o: o(with_params(x)), in_axes=(0, None))
+)
+
+
+def fd_points(x, h):
+    # x +- h e_i, x +- 2h e_i for i = 0, 1: shape (8, 2).
+    E = jnp.diag(h)
+    X = x[None, :]
+    return jnp.concatenate([X + E, X - E, X + 2 * E, X - 2 * E])
+
+
+def richardson(J, h):
     # Richardson-extrapolated central differences, O(h^4): the nonlinear
     # model's unit axis carries ~1e-16 absolute round-off per step on a
     # deviation of ~1e-6, so h must be large and the truncation error small.
+    c1 = (J[0:2] - J[2:4]) / (2 * h)
+    c2 = (J[4:6] - J[6:8]) / (4 * h)
+    return (4 * c1 - c2) / 3
+
+
+def check_gradient(obj, values_at):
     x = x0()
-    value, grad = _value_and_grad(x, obj)
+    (value, _), grad = _value_and_grad(x, obj)
     assert float(value) > 0
+    h = 2e-3 * x
+    fd = richardson(values_at(fd_points(x, h)), h)
     for i in range(2):
-        h = 2e-3 * float(x[i])
-
-        def central(h, i=i):
-            e = jnp.zeros(2).at[i].set(h)
-            return (float(f(x + e, obj)) - float(f(x - e, obj))) / (2 * h)
-
-        fd = (4 * central(h) - central(2 * h)) / 3
-        assert float(grad[i]) == pytest.approx(fd, rel=1e-6), i
+        assert float(grad[i]) == pytest.approx(float(fd[i]), rel=1e-6), i
         assert abs(float(grad[i])) * float(x[i]) > 1e-3 * float(value)  # not ~0
 
 
+@pytest.fixture(scope="module")
+def linear_problem():
+    return objective("linear")
+
+
+@pytest.fixture(scope="module")
+def nonlinear_problem():
+    return objective("nonlinear")
+
+
 def test_linear_gradient_matches_central_differences(linear_problem):
-    check_gradient(linear_problem, lambda x, o: _value_and_grad(x, o)[0])
+    # All eight perturbed designs in one vmapped, jitted evaluation.
+    check_gradient(linear_problem, lambda X: _batch(X, linear_problem))
 
 
-@pytest.mark.slow  # compiling FastGyro's reverse pass takes ~35 s on 2 cores
-def test_nonlinear_gradient_matches_central_differences():
-    check_gradient(objective("nonlinear"), _value)
+@pytest.mark.slow  # compiling FastGyro's forward-mode gradient: ~20 s on 2 cores
+def test_nonlinear_gradient_matches_central_differences(nonlinear_problem):
+    # The central differences reuse the compiled value-and-gradient (eight
+    # short runs cost less than compiling a vmapped nonlinear forward).
+    def values_at(X):
+        return jnp.stack([_value_and_grad(x, nonlinear_problem)[0][0] for x in X])
+
+    check_gradient(nonlinear_problem, values_at)
 
 
-def test_nonlinear_agrees_with_linear_to_the_expected_order(linear_problem):
+def test_nonlinear_agrees_with_linear_to_the_expected_order(
+    linear_problem, nonlinear_problem
+):
     # The deviation the disturbance causes, against the undisturbed carrier:
     # (8) and (17) differ at relative order |d|^2 + |v|^2/(gR), here dominated
     # by the Earth-rate velocity term |d| ~ H0 |v|/(Rk) and |v| = Omega R cos(lat).
     x = x0()
-    J_lin = float(_value_and_grad(x, linear_problem)[0])
-    J_nl = float(_value(x, objective("nonlinear")))
+    J_lin = float(_value_and_grad(x, linear_problem)[0][0])
+    J_nl = float(_value(x, nonlinear_problem))
     d = slow_gyro()
     earth = sj.Earth()
     v = earth.Omega * earth.R * math.cos(math.radians(LAT))
@@ -125,9 +169,12 @@ def test_nonlinear_agrees_with_linear_to_the_expected_order(linear_problem):
     # J is quadratic in a: twice the relative order of a, with a margin of 2.
     assert abs(rel) < 4 * order, (rel, order)
     assert order < 1e-2
+    # The correction is really there (a test that cannot fail is no test):
+    # above the discretisation error (< 1e-5, module constants) by far.
+    assert abs(rel) > 0.1 * order, (rel, order)
 
 
-def test_linear_time_mean_square_matches_the_horizon_kernel():
+def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     # The exponential window e^{-t/T} from the quasi-steady start is the
     # time-domain twin of band_mean_squares(horizon=T). For one realisation
     # a(t) = sum_k A_k e^{i W_k t} + sum_nu B_nu e^{i w_nu t}, A_k = c_k G_acc(W_k),
@@ -139,20 +186,13 @@ def test_linear_time_mean_square_matches_the_horizon_kernel():
     from schuler_jax._objectives import modal_coefficients
 
     d = slow_gyro()
-    T = 150.0
-    lines = realise_lines(BAND, jax.random.PRNGKey(11), n_lines=24)
-    sc = TimeScenario(
-        DisturbedRest(LAT, lines),
-        (0.0, 7 * T),
-        n=int(7 * T * 8) + 1,
-        memory=T,
-        reference=sj.AtRest(LAT),
-    )
-    obj = TimeObjective({"swell": sc}, rtol=1e-8, atol=1e-13)
-    ms_time = float(eqx.filter_jit(lambda o, d: o(d))(obj, d))
+    obj = objective("linear", window=(0.0, 7 * T))
+    (_, terms), _ = _value_and_grad(x0(), obj)
+    ms_time = float(terms["swell"][0])
 
+    ls = lines()
     w1, w2, c1, c2 = (complex(x) for x in modal_coefficients(d))
-    W, c = [complex(x) for x in lines.W], [complex(x) for x in lines.c]
+    W, c = [complex(x) for x in ls.W], [complex(x) for x in ls.c]
     lam = W + [w1, w2]
     X = [ck * (c1 / (Wk - w1) + c2 / (Wk - w2)) for Wk, ck in zip(W, c, strict=True)]
     X += [
@@ -167,31 +207,24 @@ def test_linear_time_mean_square_matches_the_horizon_kernel():
     # Truncation at 7 T (e^-7) and the frames' slow twist: well under 1 %.
     assert ms_time == pytest.approx(exact, rel=0.01)
 
-    per_line = horizon_kernel(d, lines.W, T) * jnp.abs(lines.c) ** 2
+    per_line = horizon_kernel(d, ls.W, T) * jnp.abs(ls.c) ** 2
     expected = float(sj.band_mean_squares(d, BAND, horizon=T)["swell"])
     sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
     assert abs(float(jnp.sum(per_line)) - expected) < 4 * sigma
     assert sigma < 0.5 * expected  # the comparison has teeth
+    # And so the time-domain mean square itself is the frequency-domain one
+    # within the statistical error (cross terms included: 1/T wide lines).
+    assert abs(ms_time - expected) < 4 * sigma + 0.01 * exact
 
 
-def test_jit_and_vmap_over_designs():
-    obj = TimeObjective(
-        {"swell": scenario(window=(2.0, 10.0), n=41)},
-        peak_weights={"swell": 1.0},
-        dt=0.01,
-        max_steps=2000,
-    )
-    base = slow_gyro()
-    zs = base.z_M * jnp.array([0.5, 1.0, 3.0])
-    batch = jax.vmap(lambda z: eqx.tree_at(lambda d: d.z_M, base, z))(zs)
-    f = eqx.filter_jit(lambda o, d: o(d))
-    many = eqx.filter_jit(eqx.filter_vmap(lambda d, o: o(d), in_axes=(0, None)))(
-        batch, obj
-    )
-    for i in range(3):
-        one = f(obj, eqx.tree_at(lambda d: d.z_M, base, zs[i]))
+def test_jit_and_vmap_over_designs(linear_problem):
+    base = x0()
+    X = base[None, :] * jnp.array([[0.5, 1.0], [1.0, 1.0], [3.0, 1.0], [1.0, 1.5]] * 2)
+    many = _batch(X, linear_problem)
+    for i in range(4):
+        one = _value_and_grad(X[i], linear_problem)[0][0]
         assert float(many[i]) == pytest.approx(float(one), rel=1e-10)
-    assert len({float(m) for m in many}) == 3  # the designs differ
+    assert len({float(m) for m in many[:4]}) == 4  # the designs differ
 
 
 def test_soft_peak_is_a_smooth_lower_bound_of_the_max():
@@ -252,11 +285,14 @@ def test_bad_input_is_refused_before_any_work():
         TimeObjective({"s": sc}, model="quadratic")
     with pytest.raises(ValueError, match="even"):
         TimeObjective({"s": sc}, p=3)
+    with pytest.raises(ValueError, match="gradient"):
+        TimeObjective({"s": sc}, gradient="backward")
     # No energy: a course without manoeuvres, a point at rest, a silent sea.
     silent = realise_lines(BAND, jax.random.PRNGKey(0), n_lines=4)
     silent = eqx.tree_at(lambda m: m.c, silent, 0 * silent.c)
     for motion in (
         sj.Course(LAT, speed=10.0),
+        sj.GreatCircleCourse(LAT, speed=10.0),
         sj.AtRest(LAT),
         DisturbedRest(LAT, silent),
         sj.Composite(sj.AtRest(LAT), (sj.GeographicDisturbance(silent),)),
