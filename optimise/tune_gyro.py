@@ -12,13 +12,14 @@ output folder.
 
 `--model nonlinear` (or `linear-time`) tunes against the time-domain objective
 instead (`TimeObjective`: mean square of the acceleration-induced deviation,
-simulated with diffrax, through the nonlinear model (8) with the FastGyro
-solver, or the linear model (17)), on two short scenarios: a deterministic
-manoeuvre (a `Course` speeding up and turning) and a seeded realisation of the
-roll band (`DisturbedRest`), each measured against its undisturbed carrier.
-These runs take minutes (compilation of the simulation's gradient dominates);
-the landscape figure then shows the frequency-domain landscape with the
-time-domain optimiser's path.
+simulated with diffrax, through the nonlinear model (8) or the linear model
+(17), both with the FastGyro solver at a constant step), on two short
+scenarios: a deterministic manoeuvre (a closed-form `GreatCircleCourse`
+speeding up) and a seeded realisation of the roll band (`DisturbedRest`),
+each measured against its undisturbed carrier (see `time_objective`). These
+runs take 2-3 minutes on 2 cores (compiling the simulation's forward-mode
+gradient takes about half); the landscape figure then shows the
+frequency-domain landscape with the time-domain optimiser's path.
 """
 
 import argparse
@@ -45,6 +46,8 @@ from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum  # noqa: 
 ARCSEC = math.pi / (180 * 3600)
 _bands = eqx.filter_jit(lambda objective, design: objective.bands(design))
 _rms = eqx.filter_jit(lambda objective, design: objective.rms(design))
+# A TimeObjective gives J and its terms from the same simulations (one compile).
+_evaluate = eqx.filter_jit(lambda objective, design: objective.evaluate(design))
 
 
 def parse(argv):
@@ -80,7 +83,7 @@ def parse(argv):
     p.add_argument(
         "--span",
         type=float,
-        default=40.0,
+        default=20.0,
         help="time-domain models: simulated span of each scenario [s] (%(default)s)",
     )
     p.add_argument(
@@ -157,40 +160,80 @@ def build_problem(args):
     return objective, space, base
 
 
+# Time-domain models: constant step [s] of the exponential Rosenbrock solver
+# FastGyro, which integrates the linear part (nutation, precession) exactly,
+# so the step is set by the forcing (the fastest line kept, ROLL_W_MAX: h W =
+# 0.6), not by the nutation (0.6-2.5 krad/s over the H0 bounds). At the start
+# design, log J moves by < 1e-8 from 0.05 s to 0.01 s for both models, and (17)
+# this way agrees with adaptive Tsit5 at rtol 1e-10 to 1e-5 in J. The roll
+# realisation's lines above ROLL_W_MAX [rad/s] (the JONSWAP tail, < 1e-4 of
+# its power) are dropped so that the step and the samples resolve every line.
+TIME_DT = 0.05
+ROLL_W_MAX = 12.0
+# Samples per second of the window: >= 5 per period of the fastest line kept.
+TIME_RATE = 10.0
+
+
 def time_objective(args, spectrum):
     """The time-domain objective of `--model linear-time/nonlinear`: two short
-    scenarios at 45 deg N, each against its undisturbed carrier."""
+    scenarios at 45 deg N over [0, span], each against its undisturbed carrier
+    (simulated in one batch with it):
+
+    - `manoeuvre`: a `GreatCircleCourse` (closed form) heading North at
+      10 m/s that speeds up by 3 m/s over 0.3 span from 0.1 span (peak
+      along-track acceleration 1.875 x 3/(0.3 span): 0.94 m/s^2 for 20 s),
+      against the same course at constant speed (`steady()`);
+    - `roll`: a seeded realisation of the roll band (16 lines per sense, those
+      below ROLL_W_MAX) at rest (`DisturbedRest`), against the point at rest
+      (`undisturbed()`).
+
+    Both models run FastGyro with the constant step TIME_DT (for (17) as a plain
+    exponential Rosenbrock method, `FastGyro(project=False)`), and the
+    gradient is taken in forward mode (`TimeObjective(gradient="forward")`).
+    """
     from schuler_jax._spectrum import realise_lines
     from schuler_jax._time_objectives import DisturbedRest, TimeObjective, TimeScenario
 
-    if not args.span > 0:
+    if not (args.span > 0 and math.isfinite(args.span)):
         raise ValueError(f"`--span` must be > 0 s, got {args.span}.")
     T = args.span
-    course = dict(lat=45.0, heading=0.0, speed=10.0)
-    manoeuvre = sj.Course(
-        **course,
+    manoeuvre = sj.GreatCircleCourse(
+        lat=45.0,
+        heading=0.0,
+        speed=10.0,
         speed_changes=(sj.SpeedChange(0.1 * T, 3.0, 0.3 * T),),
-        turns=(sj.Turn(0.4 * T, 20.0, rate=2.0, ramp=0.1 * T),),
     )
     roll = MixedSpectrum({"roll": spectrum.bands["roll"]})
     lines = realise_lines(roll, jax.random.PRNGKey(args.seed), n_lines=16)
-    # Samples: the roll band's lines reach ~60 rad/s; 20 per second resolve them.
-    n = int(20 * T) + 1
+    keep = np.abs(np.asarray(lines.W)) <= ROLL_W_MAX
+    lines = eqx.tree_at(lambda m: (m.W, m.c), lines, (lines.W[keep], lines.c[keep]))
+    rest = DisturbedRest(45.0, lines)
+    n = int(TIME_RATE * T) + 1
     scenarios = {
         "manoeuvre": TimeScenario(
-            manoeuvre, (0.0, T), n=n, reference=sj.Course(**course)
+            manoeuvre, (0.0, T), n=n, reference=manoeuvre.steady()
         ),
-        "roll": TimeScenario(
-            DisturbedRest(45.0, lines), (0.0, T), n=n, reference=sj.AtRest(45.0)
-        ),
+        "roll": TimeScenario(rest, (0.0, T), n=n, reference=rest.undisturbed()),
     }
-    model = "nonlinear" if args.model == "nonlinear" else "linear"
-    return TimeObjective(scenarios, model=model, rtol=1e-7, atol=1e-12)
+    nonlinear = args.model == "nonlinear"
+    return TimeObjective(
+        scenarios,
+        model="nonlinear" if nonlinear else "linear",
+        solver=sj.FastGyro(project=nonlinear),
+        dt=TIME_DT,
+        max_steps=int(T / TIME_DT) + 16,
+    )
 
 
 def describe(name, design, objective, earth):
     md = sj.modes(design, earth)
-    bands = {k: float(jnp.sqrt(v)) for k, v in _bands(objective, design).items()}
+    if hasattr(objective, "evaluate"):
+        J, terms = _evaluate(objective, design)
+        bands = {k: float(jnp.sqrt(v[0])) for k, v in terms.items()}
+        total = float(jnp.sqrt(J))
+    else:
+        bands = {k: float(jnp.sqrt(v)) for k, v in _bands(objective, design).items()}
+        total = float(_rms(objective, design))
     return {
         "design": name,
         "z_M_m": float(design.z_M),
@@ -198,7 +241,7 @@ def describe(name, design, objective, earth):
         "period_nutation_s": float(md.period_nutation),
         "period_precession_min": float(md.period_precession) / 60,
         "rms_by_band_arcsec": {k: v / ARCSEC for k, v in bands.items()},
-        "rms_total_arcsec": float(_rms(objective, design)) / ARCSEC,
+        "rms_total_arcsec": total / ARCSEC,
     }
 
 
@@ -277,7 +320,7 @@ def main(argv=None) -> int:
         describe("optax optimum", best, objective, earth),
     ]
     print()
-    print_table(rows, list(objective.bands(base)))
+    print_table(rows, list(rows[0]["rms_by_band_arcsec"]))
     rel = float(best.z_M / tn_best.z_M_nu2 - 1)
     print(
         f"\noptimum z_M vs the exact nu=2 tuning at its own H0: {rel:+.3e} relative; "
