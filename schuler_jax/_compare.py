@@ -47,13 +47,7 @@ from jaxtyping import Array, Complex, Float
 from ._closed_forms import modes
 from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
-from ._linear import (
-    _c,
-    _cis,
-    _has_own_horizontal,
-    _transported,
-    _velocity_term,
-)
+from ._linear import _c, _cis, _default_dt0, _initial_state, _transported
 from ._motion import AbstractMotion
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
 from ._validate import is_concrete
@@ -300,20 +294,10 @@ def _compare(
 ):
     earth = motion.earth
     t0, t1 = ts[0], ts[-1]
-    if _has_own_horizontal(motion):
-        psi0 = motion.horizontal(t0).psi
-    else:
-        psi0 = motion.psi(t0)
-    v0, _, psi_dot0, _ = _transported(motion, t0, psi0)
-    if d0 is None:
-        d0 = _velocity_term(design, earth, v0)
-    d0 = jnp.asarray(d0, dtype=jnp.complex128)
-    d0_dot = jnp.zeros_like(d0) if d0_dot is None else d0_dot
-    d0_dot = jnp.asarray(d0_dot, dtype=jnp.complex128)
+    psi0, _, psi_dot0, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
 
     # --- the four linear models, one vmapped solve -------------------------
-    md = modes(design, earth)
-    w_max = jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
+    dt0 = _default_dt0(modes(design, earth))
 
     def linear(switches):
         s_frame = switches[2]
@@ -335,7 +319,7 @@ def _compare(
             linear_solver,
             t0,
             t1,
-            0.05 / w_max,
+            dt0,
             y0,
             saveat=diffrax.SaveAt(ts=ts),
             stepsize_controller=linear_controller,

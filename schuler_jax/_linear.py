@@ -268,6 +268,24 @@ def _transported(motion: AbstractMotion, t, psi):
     return rot * v_en, rot * a_en, -wz, psi
 
 
+def _initial_state(design, motion: AbstractMotion, t0, d0, d0_dot):
+    """psi, v and psi' at `t0` (transported frame), and the initial state of
+    (17) as complex128: by default `quasi_steady_state`, $d_0 = iH_0v_0/(Rk)$,
+    $\\dot d_0 = 0$, from the v0 computed here (one psi evaluation)."""
+    psi0 = motion.horizontal(t0).psi if _has_own_horizontal(motion) else motion.psi(t0)
+    v0, _, psi_dot0, _ = _transported(motion, t0, psi0)
+    if d0 is None:
+        d0 = _velocity_term(design, motion.earth, v0)
+    d0 = jnp.asarray(d0, dtype=jnp.complex128)
+    d0_dot = jnp.zeros_like(d0) if d0_dot is None else d0_dot
+    return psi0, v0, psi_dot0, d0, jnp.asarray(d0_dot, dtype=jnp.complex128)
+
+
+def _default_dt0(md):
+    """Initial step [s]: a fraction of the fastest natural period of (18)."""
+    return 0.05 / jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
+
+
 class _Field(eqx.Module):
     """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi).
 
@@ -408,19 +426,10 @@ def _simulate_linear(
     t1 = jnp.asarray(t1, dtype=jnp.float64)
     if saveat is None:
         saveat = diffrax.SaveAt(t0=True, t1=True)
-    psi0 = motion.horizontal(t0).psi if _has_own_horizontal(motion) else motion.psi(t0)
-    v0 = _transported(motion, t0, psi0)[0]
-    # Default start: `quasi_steady_state`, from the v0 just computed.
-    if d0 is None:
-        d0 = _velocity_term(design, earth, v0)
-    d0 = jnp.asarray(d0, dtype=jnp.complex128)
-    d0_dot = jnp.zeros_like(d0) if d0_dot is None else d0_dot
-    d0_dot = jnp.asarray(d0_dot, dtype=jnp.complex128)
+    psi0, v0, _, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
     if dt0 is None:
-        # A fraction of the fastest natural period.
-        w_max = jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
-        dt0 = 0.05 / w_max
+        dt0 = _default_dt0(md)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(_Field(design, motion)),
         solver,
