@@ -496,6 +496,21 @@ def _check_speeds(speed, starts, deltas):
     )
 
 
+def _course_fields(lat, lon, heading, speed, speed_changes):
+    """Validated start point and heading [deg], speed [m/s] and stacked speed
+    changes (start, delta, duration) of a course; shared by `Course`,
+    `GreatCircleCourse` and `RhumbLine`."""
+    lat = _latitude("lat", lat)
+    lon = finite("lon", lon, "deg")
+    heading = finite("heading", heading, "deg")
+    speed = finite("speed", speed, "m/s")
+    speed = check("speed", speed, speed >= 0, ">= 0 m/s")
+    start, delta, duration = _stack(
+        tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
+    )
+    return lat, lon, heading, speed, start, _check_speeds(speed, start, delta), duration
+
+
 class Course(AbstractMotion):
     """Sailing or flying on the surface of the rotating Earth from a start point,
     on a course at a speed, with smooth speed changes and turns.
@@ -548,15 +563,15 @@ class Course(AbstractMotion):
         turns: tuple[Turn, ...] = (),
         earth: Earth | None = None,
     ):
-        self.lat_deg = _latitude("lat", lat)
-        self.lon_deg = finite("lon", lon, "deg")
-        self.heading_deg = finite("heading", heading, "deg")
-        speed = finite("speed", speed, "m/s")
-        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
-        self.sc_start, delta, self.sc_duration = _stack(
-            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
-        )
-        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        (
+            self.lat_deg,
+            self.lon_deg,
+            self.heading_deg,
+            self.speed,
+            self.sc_start,
+            self.sc_delta,
+            self.sc_duration,
+        ) = _course_fields(lat, lon, heading, speed, speed_changes)
         self.turn_start, self.turn_angle, self.turn_rate, self.turn_ramp = _stack(
             tuple(turns), Turn, ("start", "angle", "rate", "ramp")
         )
@@ -663,7 +678,39 @@ def _smoothstep_rate(x):
     return 30.0 * xc**2 * (1.0 - xc) ** 2
 
 
-class GreatCircleCourse(AbstractMotion):
+class AbstractEarthFixedMotion(AbstractMotion):
+    """A motion given in closed form in Earth-fixed axes: subclasses implement
+    `_fixed(t)`, the Earth-fixed position $p$, $\\dot p$, $\\ddot p$
+    [m, m/s, m/s^2]. The inertial kinematics follow exactly from the rotation
+    about the polar axis, $R = \\mathrm{Rot}_z(\\Omega t)p$,
+    $v = \\mathrm{Rot}_z(\\Omega t)[\\dot p + \\Omega\\hat z\\times p]$,
+    $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p +
+    \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$ (no autodiff)."""
+
+    @abc.abstractmethod
+    def _fixed(self, t):
+        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ at time `t` [m, m/s, m/s^2]."""
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, _, _ = self._fixed(t)
+        return _rot_z(self.earth.Omega * t, p)
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, _ = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        return _rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, pdd = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
+        return _rot_z(self.earth.Omega * t, a)
+
+
+class GreatCircleCourse(AbstractEarthFixedMotion):
     """A great-circle course with smooth speed changes, in CLOSED FORM: the
     same track as `great_circle` (a `Course` without turns), but position,
     velocity and acceleration are explicit formulas, with no quadrature and no
@@ -716,15 +763,15 @@ class GreatCircleCourse(AbstractMotion):
         speed_changes: tuple[SpeedChange, ...] = (),
         earth: Earth | None = None,
     ):
-        self.lat_deg = _latitude("lat", lat)
-        self.lon_deg = finite("lon", lon, "deg")
-        self.heading_deg = finite("heading", heading, "deg")
-        speed = finite("speed", speed, "m/s")
-        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
-        self.sc_start, delta, self.sc_duration = _stack(
-            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
-        )
-        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        (
+            self.lat_deg,
+            self.lon_deg,
+            self.heading_deg,
+            self.speed,
+            self.sc_start,
+            self.sc_delta,
+            self.sc_duration,
+        ) = _course_fields(lat, lon, heading, speed, speed_changes)
         self.earth = default_earth(earth)
 
     def steady(self) -> "GreatCircleCourse":
@@ -745,40 +792,26 @@ class GreatCircleCourse(AbstractMotion):
         )
         return self.speed * t + jnp.sum(self.sc_delta * T * jump)
 
-    def _fixed(self, t):
-        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ [m, m/s, m/s^2]."""
+    def _axes(self, t):
+        """Earth-fixed radial unit vector n and unit heading f after the arc
+        s(t): the start axes $n_0$, $f_0$ turned by $\\sigma = s/R$."""
         lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
         chi = jnp.deg2rad(self.heading_deg)
         n0 = geocentric_unit(lat, lon)
         e0, u0 = _east_north(lon, lat)
         f0 = jnp.sin(chi) * e0 + jnp.cos(chi) * u0
-        R = self.earth.R
-        sigma = self.distance(t) / R
+        sigma = self.distance(t) / self.earth.R
         c, s = jnp.cos(sigma), jnp.sin(sigma)
-        n = c * n0 + s * f0
-        f = -s * n0 + c * f0
+        return c * n0 + s * f0, -s * n0 + c * f0
+
+    def _fixed(self, t):
+        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ [m, m/s, m/s^2]."""
+        R = self.earth.R
+        n, f = self._axes(t)
         V = self.speed_at(t)
         T = self.sc_duration
         Vdot = jnp.sum(self.sc_delta / T * _smoothstep_rate((t - self.sc_start) / T))
         return R * n, V * f, Vdot * f - (V**2 / R) * n
-
-    def position(self, t: ScalarLike) -> Vector3:
-        t = jnp.asarray(t, dtype=float)
-        p, _, _ = self._fixed(t)
-        return _rot_z(self.earth.Omega * t, p)
-
-    def velocity(self, t: ScalarLike) -> Vector3:
-        t = jnp.asarray(t, dtype=float)
-        p, pd, _ = self._fixed(t)
-        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
-        return _rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
-
-    def acceleration(self, t: ScalarLike) -> Vector3:
-        t = jnp.asarray(t, dtype=float)
-        p, pd, pdd = self._fixed(t)
-        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
-        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
-        return _rot_z(self.earth.Omega * t, a)
 
     def n(self, t: ScalarLike) -> Vector3:
         t = jnp.asarray(t, dtype=float)
@@ -787,14 +820,7 @@ class GreatCircleCourse(AbstractMotion):
 
     def forward(self, t: ScalarLike) -> Vector3:
         t = jnp.asarray(t, dtype=float)
-        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
-        chi = jnp.deg2rad(self.heading_deg)
-        n0 = geocentric_unit(lat, lon)
-        e0, u0 = _east_north(lon, lat)
-        f0 = jnp.sin(chi) * e0 + jnp.cos(chi) * u0
-        sigma = self.distance(t) / self.earth.R
-        f = -jnp.sin(sigma) * n0 + jnp.cos(sigma) * f0
-        return _rot_z(self.earth.Omega * t, f)
+        return _rot_z(self.earth.Omega * t, self._axes(t)[1])
 
     def _psi_breakpoints(self) -> Array:
         return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])
@@ -852,15 +878,15 @@ class RhumbLine(AbstractMotion):
         speed_changes: tuple[SpeedChange, ...] = (),
         earth: Earth | None = None,
     ):
-        self.lat_deg = _latitude("lat", lat)
-        self.lon_deg = finite("lon", lon, "deg")
-        self.heading_deg = finite("heading", heading, "deg")
-        speed = finite("speed", speed, "m/s")
-        self.speed = check("speed", speed, speed >= 0, ">= 0 m/s")
-        self.sc_start, delta, self.sc_duration = _stack(
-            tuple(speed_changes), SpeedChange, ("start", "delta", "duration")
-        )
-        self.sc_delta = _check_speeds(self.speed, self.sc_start, delta)
+        (
+            self.lat_deg,
+            self.lon_deg,
+            self.heading_deg,
+            self.speed,
+            self.sc_start,
+            self.sc_delta,
+            self.sc_duration,
+        ) = _course_fields(lat, lon, heading, speed, speed_changes)
         self.earth = default_earth(earth)
 
     def speed_at(self, t: ScalarLike) -> Scalar:

@@ -65,6 +65,7 @@ from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
 from ._earth import Earth
 from ._motion import (
+    AbstractEarthFixedMotion,
     AbstractMotion,
     AtRest,
     Composite,
@@ -74,7 +75,6 @@ from ._motion import (
     Roll,
     Vibration,
     _east_north,
-    _rot_z,
     geocentric_unit,
 )
 from ._x64 import ensure_x64
@@ -208,7 +208,7 @@ class TimeScenario(eqx.Module):
         return w
 
 
-class DisturbedRest(AbstractMotion):
+class DisturbedRest(AbstractEarthFixedMotion):
     """A at rest on the rotating Earth plus a realised horizontal disturbance,
     in closed form: the cheap motion for realisation scenarios (a
     `Composite(AtRest, (GeographicDisturbance,))` is the same physics, but its
@@ -217,10 +217,8 @@ class DisturbedRest(AbstractMotion):
     Earth-fixed position $p(t) = R n_0 + x_E(t) e_0 + x_N(t) u_0$ in the
     tangent plane at the start point ($x = x_E + i x_N$ the multi-sine's
     displacement, East/North unit vectors $e_0$, $u_0$), so $|R|$ rises by
-    $|x|^2/(2R)$ (1e-7 m for 1 m: negligible). Inertial $R = \\mathrm{Rot}_z(\\Omega t)p$,
-    $v = \\mathrm{Rot}_z(\\Omega t)[\\dot p + \\Omega\\hat z\\times p]$,
-    $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p +
-    \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$, all exact.
+    $|x|^2/(2R)$ (1e-7 m for 1 m: negligible). The inertial kinematics follow
+    exactly (`AbstractEarthFixedMotion`).
 
     **Arguments:**
 
@@ -259,24 +257,6 @@ class DisturbedRest(AbstractMotion):
             return jnp.real(z) * e0 + jnp.imag(z) * u0
 
         return self.earth.R * n0 + vec(x), vec(xd), vec(xdd)
-
-    def position(self, t: ScalarLike) -> Array:
-        t = jnp.asarray(t, dtype=float)
-        p, _, _ = self._fixed(t)
-        return _rot_z(self.earth.Omega * t, p)
-
-    def velocity(self, t: ScalarLike) -> Array:
-        t = jnp.asarray(t, dtype=float)
-        p, pd, _ = self._fixed(t)
-        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
-        return _rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
-
-    def acceleration(self, t: ScalarLike) -> Array:
-        t = jnp.asarray(t, dtype=float)
-        p, pd, pdd = self._fixed(t)
-        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
-        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
-        return _rot_z(self.earth.Omega * t, a)
 
 
 def _no_energy_reason(motion) -> str | None:
