@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _finite_differences import assert_matches_reference, ridders
 from hypothesis import given, strategies as st
 
 import schuler_jax as sj
@@ -226,13 +227,8 @@ def test_body_pendulum_root_of_cubic(earth):
 
 
 def central_difference(f, x, rel_step=1e-3):
-    """Central difference with one Richardson step: error O(h^4) + round-off."""
-
-    def d(h):
-        return (f(x + h) - f(x - h)) / (2 * h)
-
-    h = rel_step * abs(x)
-    return (4 * d(h / 2) - d(h)) / 3
+    """Ridders-extrapolated central difference and its error estimate."""
+    return ridders(f, x, rel_step * abs(x))
 
 
 FIELDS = ("m", "A", "C", "H0")
@@ -245,7 +241,7 @@ def test_gradient_of_tuning_root(earth, field):
     g = jax.grad(tune)(base)
     x0 = float(getattr(base, field))
     fd = central_difference(lambda x: float(tune(base.replace(**{field: x}))), x0)
-    assert float(getattr(g, field)) == pytest.approx(fd, rel=1e-6)
+    assert_matches_reference(getattr(g, field), *fd)
 
 
 @pytest.mark.parametrize("field", (*FIELDS, "z_M"))
@@ -269,8 +265,9 @@ def test_gradient_of_modes(earth, field, which):
         # w1 ~ 600 rad/s moves by ~1e-9 relative under some design changes: its
         # finite difference drowns in round-off. w1 = H0/A - w2 (Vieta) gives a
         # well-conditioned reference for the same derivative.
-        fd = central_difference(h0_over_a, x0) - central_difference(w2, x0)
-    assert float(getattr(g, field)) == pytest.approx(fd, rel=1e-6)
+        (a, ea), (b, eb) = central_difference(h0_over_a, x0), central_difference(w2, x0)
+        fd = (a - b, ea + eb)
+    assert_matches_reference(getattr(g, field), *fd)
 
 
 def test_gradient_of_nu1_root(earth):
@@ -278,7 +275,7 @@ def test_gradient_of_nu1_root(earth):
     fn = jax.jit(lambda d: sj.tuning(d, earth).z_M_nu1)
     g = jax.grad(fn)(base)
     fd = central_difference(lambda x: float(fn(base.replace(H0=x))), float(base.H0))
-    assert float(g.H0) == pytest.approx(fd, rel=1e-6)
+    assert_matches_reference(g.H0, *fd)
 
 
 # --- vmap, jit ---------------------------------------------------------------

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _finite_differences import assert_derivative_close, ridders
 from hypothesis import example, given, settings, strategies as st
 
 from schuler_jax._cli import main
@@ -62,7 +63,12 @@ def natural_sizes(ff: FreeFall, T: float) -> np.ndarray:
     core = th**2 * (g * T**2 + h)
     vel = u * T * (cb * th + cd * th**2)
     east = u * T * (cb * th**2 + cd * th) + c * g * T**2 * th
-    return np.array([s * (vel + c * core), east, c * (vel + c * core)])
+    sizes = np.array([s * (vel + c * core), east, c * (vel + c * core)])
+    # A component that vanishes with sin(lat) (the south deviation at the
+    # equator) is still computed with the absolute error of the whole state:
+    # its scale is never taken below 1e-6 of the largest component (at
+    # lat ~ 1e-295 it would be subnormal, and no float64 solver resolves that).
+    return np.maximum(sizes, 1e-6 * sizes.max())
 
 
 @pytest.fixture(scope="module")
@@ -99,6 +105,7 @@ def make(h, lat_deg, v0, elev_deg, az_deg, **kw):
 @example(1000.0, -60.0, 0.0, 90.0, 0.0)  # a mine shaft, southern hemisphere
 @example(1.0, 45.0, 100.0, 89.0, 0.0)  # near-vertical throw
 @example(50.0, 10.0, 300.0, 30.0, 60.0)  # a long oblique throw
+@example(1.0, 8.955642187522527e-296, 0.0, 0.0, 0.0)  # south ~ 1e-308 (subnormal)
 def test_closed_form_matches_ode(position, deviation, h, lat, v0, elev, az):
     ff = make(h, lat, v0, elev, az)
     t_land = float(landing_time(ff))
@@ -281,11 +288,10 @@ def test_landing_time_is_a_root_and_differentiable():
 
     grad = jax.jit(jax.grad(t_of, argnums=(0, 1)))
     g_h, g_lat = grad(120.0, 0.87)
-    eps = 1e-4
-    fd_h = (t_of(120.0 + eps, 0.87) - t_of(120.0 - eps, 0.87)) / (2 * eps)
-    fd_lat = (t_of(120.0, 0.87 + eps) - t_of(120.0, 0.87 - eps)) / (2 * eps)
-    np.testing.assert_allclose(g_h, fd_h, rtol=1e-6)
-    np.testing.assert_allclose(g_lat, fd_lat, rtol=1e-4, atol=1e-15)
+    assert_derivative_close(float(g_h), lambda h: t_of(h, 0.87), 120.0, 1.0)
+    # dt/dlat is ~1e-8 s/rad (the rotation's effect alone): compared absolutely.
+    ref, err = ridders(lambda lat: t_of(120.0, lat), 0.87, 1e-2)
+    assert abs(float(g_lat) - ref) <= max(1e-4 * abs(ref), 4 * err, 1e-15)
     # grad == jacfwd
     np.testing.assert_allclose(jax.jacfwd(t_of)(120.0, 0.87), g_h, rtol=1e-12)
     # At omega = 0 the throw's dt/dh is the parabola's 1/sqrt(vu^2 + 2 g h).
@@ -302,10 +308,12 @@ def test_east_deviation_sensitivity_matches_finite_differences():
     ff = FreeFall(200.0, 0.8)
     sens = landing_sensitivity(ff).east
     east = lambda h, lat: float(landing(FreeFall(h, lat)).east)
-    fd_h = (east(200.01, 0.8) - east(199.99, 0.8)) / 0.02
-    fd_lat = (east(200.0, 0.8 + 1e-5) - east(200.0, 0.8 - 1e-5)) / 2e-5
-    np.testing.assert_allclose(sens.height, fd_h, rtol=1e-7)
-    np.testing.assert_allclose(sens.latitude, fd_lat, rtol=1e-7)
+    assert_derivative_close(
+        float(sens.height), lambda h: east(h, 0.8), 200.0, 1.0, rtol=1e-7
+    )
+    assert_derivative_close(
+        float(sens.latitude), lambda lat: east(200.0, lat), 0.8, 1e-2, rtol=1e-7
+    )
     # leading order: east = (1/3) w cos(lat) sqrt(8 h^3/g) => d/dh = 3/2 east/h
     np.testing.assert_allclose(sens.height, 1.5 * east(200.0, 0.8) / 200.0, rtol=1e-5)
 

@@ -9,6 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
 from schuler_jax._linear import (
@@ -109,12 +110,12 @@ def test_acceleration_variance_gradient_matches_finite_differences(band, spin_fa
     g = jax.grad(f)(base)
     for field in ("z_M", "H0", "A", "C"):
         x0 = float(getattr(base, field))
-        h = 1e-4 * abs(x0)
-        fd = [float(f(base.replace(**{field: x0 + s * h}))) for s in (1, -1, 0.5, -0.5)]
-        d1 = (fd[0] - fd[1]) / (2 * h)
-        d2 = (fd[2] - fd[3]) / h
-        ref = (4 * d2 - d1) / 3
-        assert float(getattr(g, field)) == pytest.approx(ref, rel=1e-6), field
+        assert_derivative_close(
+            float(getattr(g, field)),
+            lambda x, field=field: f(base.replace(**{field: x})),
+            x0,
+            1e-3 * abs(x0),
+        )
     bands = band_acceleration_variances(base, sp)
     assert set(bands) == set(sp.bands)
     assert sum(float(v) for v in bands.values()) == pytest.approx(

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
 from schuler_jax._gyro_solver import FastGyro
@@ -276,13 +277,20 @@ def test_gradient_of_deviation_metric_matches_finite_differences(earth):
     f = eqx.filter_jit(metric)
     grad = eqx.filter_jit(jax.grad(metric))(p)
     # The metric feels H0 also through the nutation phase, H0 t / A ~ 1e5 rad
-    # per unit H0 here: a central difference needs a small H0 step.
-    steps = np.asarray(p) * np.array([1e-6, 1e-8])
+    # per unit H0 here: the H0 steps start small. Ridders' extrapolation gives
+    # a reference with its own error (a single central difference is good to
+    # only ~3e-6 at its best step, and which step is best varies by CPU).
+    rel_steps = (1e-3, 1e-5)
     for i in range(2):
-        h = steps[i]
-        dp = jnp.zeros(2).at[i].set(h)
-        fd = (f(p + dp) - f(p - dp)) / (2 * h)
-        assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6)
+        e = np.zeros(2)
+        e[i] = 1.0
+        x0 = float(p[i])
+        assert_derivative_close(
+            float(grad[i]),
+            lambda x, e=e, x0=x0: f(p + (x - x0) * e),
+            x0,
+            rel_steps[i] * abs(x0),
+        )
     assert all(abs(float(g)) > 0 for g in grad)
 
 

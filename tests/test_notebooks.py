@@ -12,13 +12,14 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path):
     nb = nbformat.read(path, as_version=4)
-    # Executed in its own folder (figures are written to notebooks/figures/);
-    # the executed copy is discarded, the committed outputs stay as they are.
+    # Executed in a temporary folder, so that the figures it saves (to
+    # ./figures) never overwrite the committed ones: a test run leaves the
+    # checkout clean. The executed copy is discarded.
     client = NotebookClient(
         nb,
         timeout=900,
         kernel_name="python3",
-        resources={"metadata": {"path": str(path.parent)}},
+        resources={"metadata": {"path": str(tmp_path)}},
     )
     client.execute()
     errors = [
@@ -29,3 +30,4 @@ def test_notebook_runs(path, tmp_path):
         if o.get("output_type") == "error"
     ]
     assert not errors
+    assert any((tmp_path / "figures").glob("*.png")), "the notebook saved no figure"

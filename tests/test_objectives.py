@@ -11,6 +11,7 @@ import equinox as eqx
 import jax
 import numpy as np
 import pytest
+from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
 from schuler_jax._linear import transfer_function
@@ -119,16 +120,12 @@ def test_objective_gradient_matches_finite_differences(spectrum, field):
     base = gyro(z_M=1.7e-4)
     g = jax.grad(f)(base)
     x0 = float(getattr(base, field))
-    # d ln J / d ln C is ~1e-4: a small step drowns in round-off, so C takes a
-    # larger step (the Richardson step removes the O(h^2) error).
-    h = (2e-2 if field == "C" else 1e-4) * abs(x0)
-
-    def ff(x):
-        return float(f(base.replace(**{field: x})))
-
-    d1 = (ff(x0 + h) - ff(x0 - h)) / (2 * h)
-    d2 = (ff(x0 + h / 2) - ff(x0 - h / 2)) / h
-    assert float(getattr(g, field)) == pytest.approx((4 * d2 - d1) / 3, rel=1e-6)
+    # d ln J / d ln C is ~1e-4: a small step drowns in round-off, so C starts
+    # from a larger step (Ridders' extrapolation removes the truncation error).
+    h = (2e-2 if field == "C" else 1e-3) * abs(x0)
+    assert_derivative_close(
+        float(getattr(g, field)), lambda x: f(base.replace(**{field: x})), x0, h
+    )
 
 
 def test_quadrature_converged(spectrum):

@@ -20,7 +20,13 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import pytest
+from _finite_differences import (
+    assert_matches_reference,
+    central_steps,
+    ridders_extrapolate,
+)
 
 import schuler_jax as sj
 from schuler_jax._objectives import DesignSpace, horizon_kernel
@@ -93,36 +99,36 @@ _value_and_grad = eqx.filter_jit(
 )
 # J alone (the nonlinear agreement test, without the gradient's compile).
 _value = eqx.filter_jit(lambda x, o: o(with_params(x)))
-# J at a batch of designs (8: the Richardson central differences in 2 params).
+# J at a batch of designs (the central differences of Ridders' extrapolation
+# in 2 parameters, one call).
 _batch = eqx.filter_jit(
     eqx.filter_vmap(lambda x, o: o(with_params(x)), in_axes=(0, None))
 )
+LEVELS = 6  # steps h, h/1.4, ...: 4 * LEVELS designs per gradient check
 
 
 def fd_points(x, h):
-    # x +- h e_i, x +- 2h e_i for i = 0, 1: shape (8, 2).
-    E = jnp.diag(h)
-    X = x[None, :]
-    return jnp.concatenate([X + E, X - E, X + 2 * E, X - 2 * E])
-
-
-def richardson(J, h):
-    # Richardson-extrapolated central differences, O(h^4): the nonlinear
-    # model's unit axis carries ~1e-16 absolute round-off per step on a
-    # deviation of ~1e-6, so h must be large and the truncation error small.
-    c1 = (J[0:2] - J[2:4]) / (2 * h)
-    c2 = (J[4:6] - J[6:8]) / (4 * h)
-    return (4 * c1 - c2) / 3
+    # x +- h_k e_i for i = 0, 1 and the LEVELS steps h_k: shape (4 LEVELS, 2).
+    steps = central_steps(np.asarray(h), levels=LEVELS)  # (2, LEVELS)
+    E = np.eye(2)[:, None, :] * steps[:, :, None]  # (2, LEVELS, 2)
+    X = np.asarray(x)[None, None, :]
+    return jnp.asarray(np.concatenate([(X + E).reshape(-1, 2), (X - E).reshape(-1, 2)]))
 
 
 def check_gradient(obj, values_at):
+    # Ridders' extrapolation of central differences, with its own error
+    # estimate: the nonlinear model's unit axis carries ~1e-16 absolute
+    # round-off per step on a deviation of ~1e-6, so h must start large and the
+    # truncation error be extrapolated away.
     x = x0()
     (value, _), grad = _value_and_grad(x, obj)
     assert float(value) > 0
-    h = 2e-3 * x
-    fd = richardson(values_at(fd_points(x, h)), h)
+    h = 2e-3 * np.asarray(x)
+    J = np.asarray(values_at(fd_points(x, h))).reshape(2, 2, LEVELS)
+    steps = central_steps(h, levels=LEVELS)
     for i in range(2):
-        assert float(grad[i]) == pytest.approx(float(fd[i]), rel=1e-6), i
+        diffs = (J[0, i] - J[1, i]) / (2 * steps[i])
+        assert_matches_reference(grad[i], *ridders_extrapolate(diffs))
         assert abs(float(grad[i])) * float(x[i]) > 1e-3 * float(value)  # not ~0
 
 
