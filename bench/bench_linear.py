@@ -44,11 +44,7 @@ jax.config.update("jax_enable_x64", True)
 import scipy.integrate  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._linear import (  # noqa: E402
-    acceleration_variance,
-    quasi_steady_state,
-    simulate_linear,
-)
+from schuler_jax import acceleration_variance, quasi_steady_state, simulate_linear  # noqa: E402
 
 HOUR = 3600.0
 

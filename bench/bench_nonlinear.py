@@ -32,7 +32,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._nonlinear import SphereField  # noqa: E402
+from schuler_jax import SphereField  # noqa: E402
 
 HOUR = 3600.0
 RATES = (30.0, 125.0, 450.0)

@@ -28,7 +28,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._study import (  # noqa: E402
+from schuler_jax import (  # noqa: E402
     acceleration_deviation,
     linear_time_domain,
     nonlinear_time_domain,

@@ -25,7 +25,7 @@ import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._spectrum import LogNormalBand, MixedSpectrum, realise_lines  # noqa: E402
+from schuler_jax import LogNormalBand, MixedSpectrum, realise_lines  # noqa: E402
 
 
 def timed(fn, repeats):

@@ -33,12 +33,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._study import (  # noqa: E402
-    acceleration_deviation,
-    run_study,
-    velocity_error,
-    write_netcdf,
-)
+from schuler_jax import acceleration_deviation, run_study, velocity_error, write_netcdf  # noqa: E402
 
 
 def schuler_curve(design, H0):

@@ -38,10 +38,16 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._linear import transfer_function  # noqa: E402
-from schuler_jax._objectives import DesignSpace, FrequencyObjective  # noqa: E402
-from schuler_jax._optimise import LogObjective, atomic_write_json, optimise  # noqa: E402
-from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum  # noqa: E402
+from schuler_jax import (  # noqa: E402  # noqa: E402  # noqa: E402
+    DesignSpace,
+    FrequencyObjective,
+    LogObjective,
+    MixedSpectrum,
+    atomic_write_json,
+    default_ship_spectrum,
+    optimise,
+    transfer_function,  # noqa: E402
+)
 
 ARCSEC = math.pi / (180 * 3600)
 _bands = eqx.filter_jit(lambda objective, design: objective.bands(design))
@@ -191,8 +197,7 @@ def time_objective(args, spectrum):
     exponential Rosenbrock method, `FastGyro(project=False)`), and the
     gradient is taken in forward mode (`TimeObjective(gradient="forward")`).
     """
-    from schuler_jax._spectrum import realise_lines
-    from schuler_jax._time_objectives import DisturbedRest, TimeObjective, TimeScenario
+    from schuler_jax import DisturbedRest, TimeObjective, TimeScenario, realise_lines
 
     if not (args.span > 0 and math.isfinite(args.span)):
         raise ValueError(f"`--span` must be > 0 s, got {args.span}.")

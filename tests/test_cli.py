@@ -8,7 +8,7 @@ import sys
 import pytest
 
 import schuler_jax as sj
-from schuler_jax._cli import main
+from schuler_jax.cli import main
 
 GYRO = ["--m", "2", "--A", "4e-3", "--C", "3e-3", "--H0", "2.513274"]
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax._motion import geocentric_unit
+from schuler_jax import geocentric_unit
 
 # One tight reference for (8), shared by every test (one compilation).
 NL = dict(

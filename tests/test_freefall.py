@@ -17,21 +17,23 @@ import pytest
 from _finite_differences import assert_derivative_close, ridders
 from hypothesis import example, given, settings, strategies as st
 
-from schuler_jax._cli import main
-from schuler_jax._freefall import (
-    G_BAR,
-    OMEGA_EARTH,
+from schuler_jax import (
     FreeFall,
     aim_throw,
     classical_deviation,
     east_coriolis_leading,
-    eta_as_printed,
     landing,
     landing_sensitivity,
     landing_time,
+    solve_freefall,
+)
+from schuler_jax.cli import main
+from schuler_jax.freefall import (
+    G_BAR,
+    OMEGA_EARTH,
+    eta_as_printed,
     printed_trajectory,
     residual_eq3,
-    solve_freefall,
 )
 
 W, G = OMEGA_EARTH, G_BAR

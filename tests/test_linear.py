@@ -12,8 +12,11 @@ import pytest
 from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
-from schuler_jax._linear import (
+from schuler_jax import (
+    Course,
     LinearModelWarning,
+    SpeedChange,
+    Turn,
     acceleration_variance,
     band_acceleration_variances,
     linear_closed_form,
@@ -21,7 +24,6 @@ from schuler_jax._linear import (
     simulate_linear,
     transfer_function,
 )
-from schuler_jax._motion import Course, SpeedChange, Turn
 
 R, G = 6.371e6, 9.81
 
@@ -98,7 +100,7 @@ def test_pole_zero_cancellation_at_tuning():
 
 @pytest.mark.parametrize("band, spin_factor", [("roll", 20.0), ("vibration", 0.1)])
 def test_acceleration_variance_gradient_matches_finite_differences(band, spin_factor):
-    from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum
+    from schuler_jax import MixedSpectrum, default_ship_spectrum
 
     full = default_ship_spectrum()
     # The model is undamped: a pole of G_acc inside a band makes its variance a
@@ -232,7 +234,7 @@ def test_gradient_through_diffrax_matches_fd_and_frequency_domain():
             return jnp.array([0.0, 0.0, R]) + 0.0 * t
 
         def horizontal(self, t):
-            from schuler_jax._motion import HorizontalKinematics
+            from schuler_jax import HorizontalKinematics
 
             ph = jax.lax.complex(jnp.cos(W * t), jnp.sin(W * t))
             z = jnp.zeros(())
@@ -319,8 +321,8 @@ def test_random_realisation_rms_matches_frequency_domain_variance():
     # (d minus the velocity term) is compared with the frequency-domain variance
     # within the realisation's statistical error. The gyro's nutation (0.15
     # rad/s) and precession lie outside the band (0.31-62 rad/s).
-    from schuler_jax._motion import HorizontalKinematics
-    from schuler_jax._spectrum import (
+    from schuler_jax import (
+        HorizontalKinematics,
         MixedSpectrum,
         default_ship_spectrum,
         realise_lines,

@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax._motion import AbstractMotion, _east_north, _latlon, _rot_z
+from schuler_jax import AbstractMotion
+from schuler_jax.carrier import (
+    east_north as _east_north,
+    latlon as _latlon,
+    rot_z as _rot_z,
+)
 
 OMEGA_Z = lambda e: jnp.stack([0.0 * e.Omega, 0.0 * e.Omega, e.Omega])
 
@@ -423,7 +428,7 @@ def test_plot_track(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from schuler_jax._plot_motion import plot_track
+    from schuler_jax import plot_track
 
     rhumb = sj.RhumbLine(40.0, 10.0, 60.0, 12.0)
     ax = plot_track([rhumb, sj.AtRest(40.0, 10.0)], jnp.linspace(0.0, 600.0, 11))

@@ -11,9 +11,7 @@ import pytest
 from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
-from schuler_jax._gyro_solver import FastGyro
-from schuler_jax._motion import geocentric_unit
-from schuler_jax._nonlinear import NonlinearResults, simulate_nonlinear
+from schuler_jax import FastGyro, NonlinearResults, geocentric_unit, simulate_nonlinear
 
 N_SAVE = 401
 

@@ -14,16 +14,19 @@ import pytest
 from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
-from schuler_jax._linear import transfer_function
-from schuler_jax._objectives import (
+from schuler_jax import (
     DesignSpace,
     FrequencyObjective,
+    LogObjective,
+    MixedSpectrum,
+    atomic_write_json,
     band_mean_squares,
+    default_ship_spectrum,
     horizon_kernel,
     modal_coefficients,
+    optimise,
+    transfer_function,
 )
-from schuler_jax._optimise import LogObjective, atomic_write_json, optimise
-from schuler_jax._spectrum import MixedSpectrum, default_ship_spectrum
 
 
 def gyro(z_M=1e-4, H0=2.513274):

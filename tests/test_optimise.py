@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from schuler_jax._optimise import optimise
+from schuler_jax import optimise
 
 
 def _bowl(theta):

@@ -15,13 +15,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax._linear import (  # noqa: E402
+from schuler_jax import (  # noqa: E402  # noqa: E402
     linear_closed_form,
+    plot_bode,
+    plot_deviation,
     quasi_steady_state,
     simulate_linear,
     transfer_function,
 )
-from schuler_jax._plot_linear import plot_bode, plot_deviation  # noqa: E402
 
 ARCSEC = 180 * 3600 / np.pi
 _transfer = jax.jit(transfer_function)

@@ -161,7 +161,7 @@ def test_plot_spectrum(tmp_path, ship):
     import matplotlib
 
     matplotlib.use("Agg")
-    from schuler_jax._plot_motion import plot_spectrum
+    from schuler_jax import plot_spectrum
 
     ax = plot_spectrum(ship, n=50)
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"

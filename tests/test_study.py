@@ -13,11 +13,11 @@ import pytest
 import xarray as xr
 
 import schuler_jax as sj
-from schuler_jax._linear import simulate_linear
-from schuler_jax._study import (
+from schuler_jax import (
     acceleration_deviation,
     linear_time_domain,
     run_study,
+    simulate_linear,
     velocity_error,
     write_netcdf,
 )
@@ -175,7 +175,7 @@ _SHARDED = textwrap.dedent(
     import jax, numpy as np
     jax.config.update("jax_enable_x64", True)
     import schuler_jax as sj
-    from schuler_jax._study import acceleration_deviation, run_study
+    from schuler_jax import acceleration_deviation, run_study
     assert len(jax.devices()) == 8, jax.devices()
     base = {"design": sj.GyroPendulum(2.0, 4e-3, 1.5e-3, 1.6e-4, 2.5),
             "spectrum": sj.default_ship_spectrum()}

@@ -29,12 +29,15 @@ from _finite_differences import (
 )
 
 import schuler_jax as sj
-from schuler_jax._objectives import DesignSpace, horizon_kernel
-from schuler_jax._spectrum import LogNormalBand, MixedSpectrum, realise_lines
-from schuler_jax._time_objectives import (
+from schuler_jax import (
+    DesignSpace,
     DisturbedRest,
+    LogNormalBand,
+    MixedSpectrum,
     TimeObjective,
     TimeScenario,
+    horizon_kernel,
+    realise_lines,
     soft_peak,
 )
 
@@ -189,7 +192,7 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     # sum_jl X_j X_l^* / (1 - i (lam_j - lam_l) T). Its expectation over the
     # Gaussian amplitudes, sum_k |c_k|^2 K(W_k; T), is the spectrum's integral
     # up to the realisation's statistical error sd sqrt(sum (|c_k|^2 K_k)^2).
-    from schuler_jax._objectives import modal_coefficients
+    from schuler_jax import modal_coefficients
 
     d = slow_gyro()
     obj = objective("linear", window=(0.0, 7 * T))

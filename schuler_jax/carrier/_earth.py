@@ -3,8 +3,8 @@
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._custom_types import Scalar, ScalarLike
-from ._validate import finite, positive
+from .._custom_types import Scalar, ScalarLike
+from .._validate import finite, positive
 
 # Magnus (1966) quotes T_S = 84.4 min: with R = 6.371e6 m and g = 9.81 m/s^2,
 # T_S = 2 pi sqrt(R/g) = 5063.48 s = 84.39 min. Omega: sidereal rotation rate

@@ -35,7 +35,7 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
 
 def add_earth_args(parser: argparse.ArgumentParser) -> None:
     """`--R` and `--g` (defaults: Magnus's spherical Earth)."""
-    from ._earth import G_EARTH, R_EARTH
+    from ..carrier._earth import G_EARTH, R_EARTH
 
     g = parser.add_argument_group("Earth model")
     g.add_argument(
@@ -88,8 +88,8 @@ Registrar = Callable[[argparse._SubParsersAction], None]
 
 
 def _registrars() -> list[Registrar]:
-    from ._closed_forms_cli import register_modes, register_tune
-    from ._freefall_cli import register_freefall
+    from ._closed_forms import register_modes, register_tune
+    from ._freefall import register_freefall
 
     return [register_modes, register_tune, register_freefall]
 

@@ -10,10 +10,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._closed_forms import modes
-from ._design import GyroPendulum
-from ._earth import Earth
-from ._linear import transfer_function
+from ..carrier._earth import Earth
+from ..gyro._closed_forms import modes
+from ..gyro._design import GyroPendulum
+from ..gyro._linear import transfer_function
 
 # Conversion factors from rad, with the axis label of each unit.
 _UNITS = {

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ._x64 import ensure_x64
+from .._x64 import ensure_x64
 
 
 class OptimisationResult(eqx.Module):

@@ -2,7 +2,7 @@
 
 import argparse
 
-from ._cli import CommandResult, add_json_flag, fmt
+from ._main import CommandResult, add_json_flag, fmt
 
 _DESCRIPTION = """\
 Where a body dropped or thrown from a height lands on the rotating Earth: the
@@ -17,7 +17,7 @@ to south, east and up (default: from rest; --v0 alone is a vertical throw).
 def _freefall(args) -> CommandResult:
     import diffrax
 
-    from ._freefall import (
+    from ..freefall._freefall import (
         FreeFall,
         east_coriolis_leading,
         landing,
@@ -94,7 +94,8 @@ def _freefall(args) -> CommandResult:
 
 
 def register_freefall(subparsers: argparse._SubParsersAction) -> None:
-    from ._freefall import G_BAR, OMEGA_EARTH, SIDEREAL_DAY
+    from ..carrier._earth import OMEGA_EARTH
+    from ..freefall._freefall import G_BAR, SIDEREAL_DAY
 
     parser = subparsers.add_parser(
         "freefall",

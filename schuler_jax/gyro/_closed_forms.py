@@ -9,9 +9,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._custom_types import BoolScalar, Scalar
+from .._custom_types import BoolScalar, Scalar
+from ..carrier._earth import Earth, default_earth
 from ._design import GyroPendulum
-from ._earth import Earth, default_earth
 
 _TWO_PI = 2 * jnp.pi
 

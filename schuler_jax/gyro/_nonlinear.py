@@ -30,13 +30,13 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
+from .._custom_types import Scalar, ScalarLike, Vector3
+from .._validate import is_concrete
+from .._x64 import ensure_x64
+from ..carrier._base import AbstractMotion
 from ._closed_forms import modes
-from ._custom_types import Scalar, ScalarLike, Vector3
 from ._design import GyroPendulum
-from ._gyro_solver import FastGyro
-from ._motion import AbstractMotion
-from ._validate import is_concrete
-from ._x64 import ensure_x64
+from ._fast_gyro import FastGyro
 
 
 class NonlinearResults(dfx.RESULTS):  # pyright: ignore

@@ -3,8 +3,8 @@
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._custom_types import Scalar, ScalarLike
-from ._validate import as_scalar, check, finite, positive
+from .._custom_types import Scalar, ScalarLike
+from .._validate import as_scalar, check, finite, positive
 
 
 class GyroPendulum(eqx.Module):

@@ -22,12 +22,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Complex, Float
 
+from .._custom_types import Scalar, ScalarLike
+from .._frames import as_complex, cis, east_north, latlon
+from .._x64 import ensure_x64
+from ..carrier._base import AbstractMotion
+from ..carrier._earth import Earth
 from ._closed_forms import modes, stiffness
-from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
-from ._earth import Earth
-from ._motion import AbstractMotion, _east_north, _latlon
-from ._x64 import ensure_x64
 
 # Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
 # these, terms of relative size |d|^2 and |v|^2/(gR) that (17) drops exceed
@@ -193,26 +194,15 @@ def quasi_steady_state(
 
 def _velocity_term(design, earth, v):
     """The velocity term $iH_0 v/(Rk)$ of (24) for transported-frame `v` [rad]."""
-    return 1j * _c(design.H0 / (earth.R * stiffness(design, earth))) * v
-
-
-def _c(x):
-    """Real float64 -> complex128, explicitly (strict dtype promotion)."""
-    x = jnp.asarray(x)
-    return jax.lax.complex(x, jnp.zeros_like(x))
-
-
-def _cis(phase):
-    """$e^{i\\phi}$ for a real phase."""
-    return jax.lax.complex(jnp.cos(phase), jnp.sin(phase))
+    return 1j * as_complex(design.H0 / (earth.R * stiffness(design, earth))) * v
 
 
 def _modal_amplitudes(d0, d0_dot, w1, w2):
     """$d_{10}$, $d_{20}$ of (20)-(22) from $d(0) = d_{10} + d_{20}$,
     $\\dot d(0) = i\\omega_1 d_{10} + i\\omega_2 d_{20}$."""
-    inv = _c(1 / (w1 - w2))
-    d10 = (-1j * d0_dot - _c(w2) * d0) * inv
-    d20 = (_c(w1) * d0 + 1j * d0_dot) * inv
+    inv = as_complex(1 / (w1 - w2))
+    d10 = (-1j * d0_dot - as_complex(w2) * d0) * inv
+    d20 = (as_complex(w1) * d0 + 1j * d0_dot) * inv
     return d10, d20
 
 
@@ -220,8 +210,8 @@ def _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2):
     """$d^*_{10}$, $d^*_{20}$ of eq. (23) from the initial state."""
     A, R, H0 = design.A, earth.R, design.H0
     d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
-    s10 = d10 + 1j * _c(H0 / (A * R * w1 * (w2 - w1))) * v0
-    s20 = d20 + 1j * _c(H0 / (A * R * w2 * (w1 - w2))) * v0
+    s10 = d10 + 1j * as_complex(H0 / (A * R * w1 * (w2 - w1))) * v0
+    s20 = d20 + 1j * as_complex(H0 / (A * R * w2 * (w1 - w2))) * v0
     return s10, s20
 
 
@@ -242,8 +232,8 @@ def _east_north_kinematics(motion: AbstractMotion, t):
     carry $\\psi$ along instead ($\\dot\\psi = -w_z$), which is exact and cheap.
     """
     r, v, a = motion.position(t), motion.velocity(t), motion.acceleration(t)
-    lat, lon = _latlon(r)
-    east, north = _east_north(lon, lat)
+    lat, lon = latlon(r)
+    east, north = east_north(lon, lat)
     return (
         jax.lax.complex(v @ east, v @ north),
         jax.lax.complex(a @ east, a @ north),
@@ -264,7 +254,7 @@ def _transported(motion: AbstractMotion, t, psi):
         hk = motion.horizontal(t)
         return hk.v, hk.vdot, -hk.twist, hk.psi
     v_en, a_en, wz = _east_north_kinematics(motion, t)
-    rot = _cis(-psi)  # East/North -> transported frame
+    rot = cis(-psi)  # East/North -> transported frame
     return rot * v_en, rot * a_en, -wz, psi
 
 
@@ -318,14 +308,14 @@ class _Field(eqx.Module):
         v = jax.lax.complex(kin[0], kin[1])
         vdot = jax.lax.complex(kin[2], kin[3])
         if not _has_own_horizontal(self.motion):
-            rot = _cis(-y[4])  # East/North -> transported frame
+            rot = cis(-y[4])  # East/North -> transported frame
             v, vdot = rot * v, rot * vdot
         psi_dot = -kin[4]
-        f = _c(d.m * d.z_M - A / R) * vdot + 1j * _c(H0 / R) * v
+        f = as_complex(d.m * d.z_M - A / R) * vdot + 1j * as_complex(H0 / R) * v
         dd = jax.lax.complex(y[0], y[1])
         ddot = jax.lax.complex(y[2], y[3])
         # A d'' = f + i H0 d' - k d, eq. (17).
-        dddot = (f + 1j * _c(H0) * ddot - _c(k) * dd) / _c(A)
+        dddot = (f + 1j * as_complex(H0) * ddot - as_complex(k) * dd) / as_complex(A)
         return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
 
     def __call__(self, t, y, args):
@@ -459,13 +449,13 @@ def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
     w1, w2 = md.omega_nutation, md.omega_precession
     s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
     tau = ts - t0
-    free = s10 * _cis(w1 * tau) + s20 * _cis(w2 * tau)
+    free = s10 * cis(w1 * tau) + s20 * cis(w2 * tau)
     speed = jax.vmap(lambda t: jnp.linalg.norm(motion.velocity(t)))(ts)
     return LinearSolution(
         ts=ts,
         d=d,
         d_dot=d_dot,
-        d_east_north=_cis(psi) * d,
+        d_east_north=cis(psi) * d,
         velocity_term=vel,
         free_term=free,
         acceleration_term=d - vel - free,
@@ -622,25 +612,25 @@ def _linear_closed_form(design, motion, ts, d0, d0_dot, panels):
         v, vdot = hks.v.reshape(nodes.shape), hks.vdot.reshape(nodes.shape)
     else:
         v_en, a_en, _ = jax.vmap(lambda t: _east_north_kinematics(motion, t))(flat)
-        rot = _cis(-_psi_at_nodes(motion, t0, lo, hi, nodes).reshape(-1))
+        rot = cis(-_psi_at_nodes(motion, t0, lo, hi, nodes).reshape(-1))
         vdot = (rot * a_en).reshape(nodes.shape)
         v = (rot * v_en).reshape(nodes.shape)
     pend = design.m * design.z_M - design.A / R
-    f = _c(pend) * vdot + 1j * _c(H0 / R) * v
+    f = as_complex(pend) * vdot + 1j * as_complex(H0 / R) * v
     tau = nodes - t0
 
     def cumulative(g, w):
         # integral_0^{ts[j]} g(tau) e^{-i w tau} dtau, j = 0..n-1; the phase is
         # taken relative to t0 so |e^{-i w tau}| = 1 with no growth.
-        per = jnp.sum(_c(wts) * g * _cis(-w * tau), axis=(1, 2))
+        per = jnp.sum(as_complex(wts) * g * cis(-w * tau), axis=(1, 2))
         return jnp.concatenate([jnp.zeros((1,), per.dtype), jnp.cumsum(per)])
 
     T = ts - t0
-    e1, e2 = _cis(w1 * T), _cis(w2 * T)
+    e1, e2 = cis(w1 * T), cis(w2 * T)
     Af = design.A
     d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
-    d = e1 * (d10 + 1j * _c(1 / (Af * (w2 - w1))) * cumulative(f, w1)) + e2 * (
-        d20 + 1j * _c(1 / (Af * (w1 - w2))) * cumulative(f, w2)
+    d = e1 * (d10 + 1j * as_complex(1 / (Af * (w2 - w1))) * cumulative(f, w1)) + e2 * (
+        d20 + 1j * as_complex(1 / (Af * (w1 - w2))) * cumulative(f, w2)
     )
     # (24): integrate the velocity part by parts (valid when d(v)/dt = vdot in
     # the transported frame, i.e. v.n = 0).
@@ -648,11 +638,11 @@ def _linear_closed_form(design, motion, ts, d0, d0_dot, panels):
     v0 = hk_s.v[0]
     s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
     free = s10 * e1 + s20 * e2
-    vel = -1j * _c(H0 / (Af * R * w1 * w2)) * hk_s.v
+    vel = -1j * as_complex(H0 / (Af * R * w1 * w2)) * hk_s.v
     B1 = pend + H0 / (R * w1)
     B2 = pend + H0 / (R * w2)
-    acc1 = 1j * e1 * _c(B1 / (Af * (w2 - w1))) * cumulative(vdot, w1)
-    acc2 = 1j * e2 * _c(B2 / (Af * (w1 - w2))) * cumulative(vdot, w2)
+    acc1 = 1j * e1 * as_complex(B1 / (Af * (w2 - w1))) * cumulative(vdot, w1)
+    acc2 = 1j * e2 * as_complex(B2 / (Af * (w1 - w2))) * cumulative(vdot, w2)
     return ClosedFormSolution(
         ts=ts,
         d=d,

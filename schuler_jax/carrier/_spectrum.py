@@ -26,8 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._custom_types import Array, Scalar, ScalarLike
-from ._validate import as_float, check, finite, positive
+from .._custom_types import Array, Scalar, ScalarLike
+from .._validate import as_float, check, finite, positive
 
 # Number of Gauss-Legendre nodes per panel used to normalise band shapes that
 # have no closed-form integral (JONSWAP); panels bracket the narrow peak.

@@ -44,14 +44,15 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Complex, Float
 
+from .._custom_types import Scalar, ScalarLike
+from .._frames import as_complex, cis
+from .._validate import is_concrete
+from .._x64 import ensure_x64
+from ..carrier._base import AbstractMotion
 from ._closed_forms import modes
-from ._custom_types import Scalar, ScalarLike
 from ._design import GyroPendulum
-from ._linear import _c, _cis, _default_dt0, _initial_state, _transported
-from ._motion import AbstractMotion
+from ._linear import _default_dt0, _initial_state, _transported
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
-from ._validate import is_concrete
-from ._x64 import ensure_x64
 
 # Rows of effect switches (speed, heave, transported frame) for the four
 # linear models: (17); (17) + speed; (17) + speed + heave; (17) in East/North.
@@ -89,7 +90,7 @@ class _ExtendedField(eqx.Module):
         s_speed, s_heave, s_frame = self.switches
         m, z, A, C, H0 = des.m, des.z_M, des.A, des.C, des.H0
         v_tr, vdot_tr, psi_dot, psi = _transported(self.motion, t, y[4])
-        rot = _cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
+        rot = cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
         v, vdot = rot * v_tr, rot * vdot_tr
         r_true, rdot, rddot, vh2 = _radial(self.motion, t)
         r = earth.R + s_heave * (r_true - earth.R)
@@ -104,12 +105,12 @@ class _ExtendedField(eqx.Module):
         ddot = jax.lax.complex(y[2], y[3])
         centripetal = s_speed * (A / r**2) * jnp.real(jnp.conj(v) * dd)
         f = (
-            _c(m * z - A / r) * vdot
-            + _c(s_heave * 2 * A * rdot / r**2) * v
-            + 1j * _c(H0 / r) * v
-            + _c(centripetal) * v
+            as_complex(m * z - A / r) * vdot
+            + as_complex(s_heave * 2 * A * rdot / r**2) * v
+            + 1j * as_complex(H0 / r) * v
+            + as_complex(centripetal) * v
         )
-        dddot = (f + 1j * _c(H0) * ddot - _c(k0) * dd) / _c(A)
+        dddot = (f + 1j * as_complex(H0) * ddot - as_complex(k0) * dd) / as_complex(A)
         return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
 
 
@@ -197,7 +198,7 @@ def nonlinear_initial_state(
     r = jnp.linalg.norm(motion.position(t0))
     v = motion.velocity(t0)
     ndot = (v - (v @ n) * n) / r
-    rot = _cis(psi0)
+    rot = cis(psi0)
     d_en, dd_en = rot * d0, rot * d0_dot
     delta = d_en.real * east + d_en.imag * north
     c = jnp.sqrt(1 - delta @ delta)
@@ -303,8 +304,8 @@ def _compare(
         s_frame = switches[2]
         # East/North representation of the same initial state for the
         # East/North model: d_EN = cis(psi) d, d_EN' = cis(psi)(d' + i psi' d).
-        rot = _cis((1 - s_frame) * psi0)
-        dd0 = d0_dot + _c((1 - s_frame) * psi_dot0) * 1j * d0
+        rot = cis((1 - s_frame) * psi0)
+        dd0 = d0_dot + as_complex((1 - s_frame) * psi_dot0) * 1j * d0
         y0 = jnp.stack(
             [
                 (rot * d0).real,
@@ -327,7 +328,7 @@ def _compare(
             throw=False,
         )
         d = jax.lax.complex(sol.ys[:, 0], sol.ys[:, 1])
-        return _cis(s_frame * sol.ys[:, 4]) * d, sol.result
+        return cis(s_frame * sol.ys[:, 4]) * d, sol.result
 
     d_lin, results = jax.vmap(linear)(_SWITCHES)
     lin_result = diffrax.RESULTS.where(

@@ -42,8 +42,8 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ._custom_types import Array, Float, Scalar, ScalarLike, Vector3
-from ._validate import as_scalar, check, finite, is_concrete, positive
+from .._custom_types import Array, Float, Scalar, ScalarLike, Vector3
+from .._validate import as_scalar, check, finite, is_concrete, positive
 
 # Standard gravity (CGPM 1901), the natural g_bar for Bucerius, who gives no
 # numbers; sidereal rotation rate of the Earth (IERS).

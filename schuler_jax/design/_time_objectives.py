@@ -60,24 +60,19 @@ import jax.numpy as jnp
 from jax.flatten_util import ravel_pytree
 from jaxtyping import Array, Float
 
-from ._closed_forms import stiffness
-from ._custom_types import Scalar, ScalarLike
-from ._design import GyroPendulum
-from ._earth import Earth
-from ._motion import (
-    AbstractEarthFixedMotion,
-    AbstractMotion,
-    AtRest,
+from .._custom_types import Scalar, ScalarLike
+from .._x64 import ensure_x64
+from ..carrier._base import AbstractMotion, AtRest
+from ..carrier._courses import Course, GreatCircleCourse
+from ..carrier._perturbations import (
     Composite,
-    Course,
+    DisturbedRest,
     GeographicDisturbance,
-    GreatCircleCourse,
     Roll,
     Vibration,
-    _east_north,
-    geocentric_unit,
 )
-from ._x64 import ensure_x64
+from ..gyro._closed_forms import stiffness
+from ..gyro._design import GyroPendulum
 
 MODELS = ("linear", "nonlinear")
 GRADIENTS = ("forward", "reverse")
@@ -206,57 +201,6 @@ class TimeScenario(eqx.Module):
             w = w * jnp.exp(-(self.ts - self.t_start) / self.memory)
             w = w / jnp.sum(w)
         return w
-
-
-class DisturbedRest(AbstractEarthFixedMotion):
-    """A at rest on the rotating Earth plus a realised horizontal disturbance,
-    in closed form: the cheap motion for realisation scenarios (a
-    `Composite(AtRest, (GeographicDisturbance,))` is the same physics, but its
-    general exponential map makes diffrax compile for minutes under `grad`).
-
-    Earth-fixed position $p(t) = R n_0 + x_E(t) e_0 + x_N(t) u_0$ in the
-    tangent plane at the start point ($x = x_E + i x_N$ the multi-sine's
-    displacement, East/North unit vectors $e_0$, $u_0$), so $|R|$ rises by
-    $|x|^2/(2R)$ (1e-7 m for 1 m: negligible). The inertial kinematics follow
-    exactly (`AbstractEarthFixedMotion`).
-
-    **Arguments:**
-
-    - `lat`, `lon`: the point [deg] (geocentric latitude, |lat| < 90).
-    - `multisine`: a `MultiSine` of the Earth-relative horizontal acceleration,
-        East + i North [m/s^2] (e.g. `realise_lines(spectrum, key)`).
-    - `earth`: the `Earth` (default `Earth()`).
-    """
-
-    lat_deg: Array
-    lon_deg: Array
-    multisine: eqx.Module
-    earth: Earth
-
-    def __init__(self, lat, multisine, lon=0.0, earth: Earth | None = None):
-        rest = AtRest(lat, lon, earth)
-        self.lat_deg, self.lon_deg, self.earth = rest.lat_deg, rest.lon_deg, rest.earth
-        self.multisine = multisine
-
-    def undisturbed(self) -> "DisturbedRest":
-        """The same point without the disturbance (all amplitudes zero): the
-        kinematics of `AtRest(lat, lon)`, with this motion's pytree structure
-        (the natural `reference` of a `TimeScenario`, simulated in one batch
-        with it)."""
-        ms = self.multisine
-        return eqx.tree_at(lambda m: m.multisine.c, self, jnp.zeros_like(ms.c))
-
-    def _fixed(self, t):
-        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
-        n0 = geocentric_unit(lat, lon)
-        e0, u0 = _east_north(lon, lat)
-        ms = self.multisine
-        x, xd, xdd = ms.displacement(t), ms.velocity(t), ms.acceleration(t)
-
-        def vec(z):
-            return jnp.real(z) * e0 + jnp.imag(z) * u0
-
-        return self.earth.R * n0 + vec(x), vec(xd), vec(xdd)
 
 
 def _no_energy_reason(motion) -> str | None:
@@ -603,7 +547,7 @@ def _controller(obj):
 def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> Array:
     """`LinearSolution.acceleration_term` of (17) at the window's samples, from
     the quasi-steady state at `s.t0`."""
-    from ._linear import simulate_linear
+    from ..gyro._linear import simulate_linear
 
     kw = {} if obj.solver is None else {"solver": obj.solver}
     sol = simulate_linear(
@@ -629,7 +573,7 @@ def nonlinear_quasi_steady_state(design: GyroPendulum, motion: AbstractMotion, t
 
     **Returns:** `(e0, edot0)` (inertial axes) [-, 1/s].
     """
-    from ._nonlinear import _local_axes
+    from ..gyro._nonlinear import _local_axes
 
     earth = motion.earth
     n0, east, north = _local_axes(motion, t0)
@@ -649,7 +593,7 @@ def _nonlinear_acceleration_term(
 ) -> Array:
     """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
     samples, East + i North [rad]."""
-    from ._nonlinear import simulate_nonlinear
+    from ..gyro._nonlinear import simulate_nonlinear
 
     earth = motion.earth
     e0, edot0 = nonlinear_quasi_steady_state(design, motion, s.t0)

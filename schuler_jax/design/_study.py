@@ -25,12 +25,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
-from ._closed_forms import modes
-from ._design import GyroPendulum
-from ._earth import Earth
-from ._linear import simulate_linear
+from .._x64 import ensure_x64
+from ..carrier._earth import Earth
+from ..gyro._closed_forms import modes
+from ..gyro._design import GyroPendulum
+from ..gyro._linear import simulate_linear
 from ._objectives import DEFAULT_HORIZON, band_mean_squares
-from ._x64 import ensure_x64
 
 # --------------------------------------------------------------------------
 # Metrics
@@ -255,7 +255,7 @@ def nonlinear_time_domain(
     where `sol.result` is not successful (solver failure, unstable design,
     deviation bound exceeded). Needs `design` and `motion`.
     """
-    from ._nonlinear import NonlinearResults, simulate_nonlinear
+    from ..gyro._nonlinear import NonlinearResults, simulate_nonlinear
 
     def fn(s):
         design, motion = s["design"], s["motion"]

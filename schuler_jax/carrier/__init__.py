@@ -1,0 +1,56 @@
+"""The carrier: the rotating Earth, motions of the suspension point on it
+(courses, perturbations, recorded tracks) and the disturbance spectra that
+drive them. Data flows one way: carrier -> gyro models -> design.
+"""
+
+from .._frames import (
+    east_north as east_north,
+    geocentric_unit as geocentric_unit,
+    latlon as latlon,
+    rot_z as rot_z,
+)
+from ._base import (
+    AbstractEarthFixedMotion as AbstractEarthFixedMotion,
+    AbstractMotion as AbstractMotion,
+    AtRest as AtRest,
+    HorizontalKinematics as HorizontalKinematics,
+)
+from ._courses import (
+    Course as Course,
+    GreatCircleCourse as GreatCircleCourse,
+    RhumbLine as RhumbLine,
+    SpeedChange as SpeedChange,
+    Turn as Turn,
+    great_circle as great_circle,
+)
+from ._earth import (
+    Earth as Earth,
+)
+from ._perturbations import (
+    AbstractPerturbation as AbstractPerturbation,
+    Composite as Composite,
+    DisturbedRest as DisturbedRest,
+    GeographicDisturbance as GeographicDisturbance,
+    Heave as Heave,
+    Pitch as Pitch,
+    Roll as Roll,
+    Vibration as Vibration,
+    ship_scenario as ship_scenario,
+)
+from ._recorded import (
+    RecordedTrack as RecordedTrack,
+)
+from ._spectrum import (
+    AbstractBand as AbstractBand,
+    AbstractSpectrum as AbstractSpectrum,
+    LogNormalBand as LogNormalBand,
+    MixedSpectrum as MixedSpectrum,
+    MultiSine as MultiSine,
+    TabulatedBand as TabulatedBand,
+    WaveBand as WaveBand,
+    band_integral as band_integral,
+    default_ship_spectrum as default_ship_spectrum,
+    frequency_grid as frequency_grid,
+    realise as realise,
+    realise_lines as realise_lines,
+)

@@ -1,0 +1,347 @@
+"""Motion of the suspension point A on the rotating Earth.
+
+Every carrier motion gives, in the INERTIAL (non-rotating, Earth-centred) frame,
+the position $R(t)$ of A, its velocity $v = \\dot R$ and acceleration
+$\\dot v = \\ddot R$, Earth rotation included. Inertial axes: z along the polar
+axis, x through the prime meridian at t = 0.
+
+The linear model, Magnus (1966) eq. (17), needs the horizontal parts of the
+inertial $v$ and $\\dot v$ in a horizontal frame carried along WITHOUT TWISTING
+about the vertical (parallel transport, physics.md section 1). `horizontal(t)`
+returns them as complex numbers in that frame, together with the angle $\\psi$
+from geographic East to its first axis $f_1$. Geographic East/North axes twist
+about the vertical at $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ relative to
+inertial space; the transported frame does not, so, seen from East/North, it
+turns the other way: $\\dot\\psi = -w_z$ (a Foucault pendulum's swing plane:
+clockwise seen from above in the northern hemisphere). At t = 0 the two frames
+coincide, $\\psi(0) = 0$.
+
+$\\psi(t) = -\\int_0^t w_z\\,ds$ has no closed form for a general course. It is
+computed by Gauss-Legendre quadrature on each interval between the breakpoints
+of the manoeuvre profiles (where every profile is analytic, so the rule
+converges geometrically): 24 nodes per interval give ~1e-15 rad for the
+one-hour scenarios. Its time derivative is supplied exactly ($-w_z$) by a custom
+JVP, so the frame's twist rate is exact, not a quadrature derivative.
+"""
+
+import abc
+import functools
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.custom_derivatives import SymbolicZero
+
+from .._custom_types import Array, Scalar, ScalarLike, Vector3
+from .._frames import cis, east_north, geocentric_unit, latlon, rot_z, wrap
+from .._validate import as_scalar, check, finite
+from ._earth import Earth, default_earth
+
+# Gauss-Legendre nodes for the per-interval quadratures (psi, and the planar
+# development of a manoeuvring course). The integrands are analytic on each
+# interval and vary slowly (minutes), so 24 nodes is far beyond convergence.
+_GL_N = 24
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(_GL_N)
+
+# Below this distance from the polar axis (as sin of colatitude) East/North are
+# undefined; quantities referring to them fail with a message instead of NaN.
+_POLE_EPS = 1e-9
+
+
+def _segment_quadrature(integrand, edges, t):
+    """$\\int_0^t$ integrand, by Gauss-Legendre on each interval between `edges`."""
+    t = jnp.asarray(t, dtype=float)
+    lo = jnp.minimum(0.0, t)
+    hi = jnp.maximum(0.0, t)
+    cut = jnp.clip(jnp.sort(edges), lo, hi)
+    e = jnp.concatenate([lo[None], cut, hi[None]])
+    a, b = e[:-1], e[1:]
+    half = 0.5 * (b - a)
+    nodes = (0.5 * (a + b))[:, None] + half[:, None] * jnp.asarray(_GL_X)[None, :]
+    weights = (half[:, None] * jnp.asarray(_GL_W)[None, :]).ravel()
+    values = jax.vmap(integrand)(nodes.ravel())
+    total = jnp.tensordot(weights, values, axes=1)
+    return jnp.where(t >= 0, total, -total)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _integral(integrand, edges_of, params, t):
+    """$\\int_0^t$ integrand(params, s) ds with the exact derivative in t.
+
+    The primal is a quadrature; its t-derivative is the integrand itself, so
+    velocities and accelerations built on it are exact, not differentiated
+    quadrature rules.
+    """
+    return _segment_quadrature(lambda s: integrand(params, s), edges_of(params), t)
+
+
+def _integral_jvp(integrand, edges_of, primals, tangents):
+    params, t = primals
+    dparams, dt = tangents
+    is_zero = lambda x: isinstance(x, SymbolicZero)
+    leaves = jax.tree.leaves(dparams, is_leaf=is_zero)
+    if all(is_zero(x) for x in leaves):
+        # Differentiating in time only (velocity, acceleration): skip the
+        # parameter tangent of the quadrature, which would double the graph.
+        out = _integral(integrand, edges_of, params, t)
+        dout = jnp.zeros_like(out)
+    else:
+        dparams = jax.tree.map(
+            lambda d, p: jnp.zeros_like(p) if is_zero(d) else d,
+            dparams,
+            params,
+            is_leaf=is_zero,
+        )
+        out, dout = jax.jvp(
+            lambda p: _segment_quadrature(lambda s: integrand(p, s), edges_of(p), t),
+            (params,),
+            (dparams,),
+        )
+    if is_zero(dt):
+        return out, dout
+    return out, dout + integrand(params, t) * dt
+
+
+_integral.defjvp(_integral_jvp, symbolic_zeros=True)
+
+
+def _pole_guard(value, rho2, what: str):
+    return eqx.error_if(
+        value,
+        rho2 < _POLE_EPS**2,
+        f"{what}: the suspension point is at a pole, where East/North (and so "
+        "`psi`, `lon`, `to_east_north`) are undefined. The inertial kinematics "
+        "(`position`, `velocity`, `acceleration`) remain valid there.",
+    )
+
+
+ArrayLikeC = Array | complex | float
+
+
+class HorizontalKinematics(eqx.Module):
+    """Horizontal kinematics of A for the linear model, Magnus (1966) eq. (17).
+
+    **Fields:**
+
+    - `v`: inertial horizontal velocity of A in the non-twisting transported
+        frame, $v\\cdot f_1 + i\\,v\\cdot f_2$ [m/s] (complex128; $f_2 = n\\times f_1$,
+        so multiplying by i is $n\\times$, anticlockwise seen from above).
+    - `vdot`: inertial horizontal acceleration, same frame [m/s^2].
+    - `psi`: angle from geographic East to $f_1$, anticlockwise [rad]; East/North
+        components are `exp(1j * psi) * z` (x = east, y = north). $\\psi(0) = 0$
+        and $\\dot\\psi = -(\\Omega + \\dot\\lambda)\\sin\\varphi$.
+    - `lat`, `lon`: geocentric latitude and geographic (Earth-fixed) longitude
+        of A [rad].
+    - `twist`: $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ [rad/s], the rate at which
+        East/North axes turn about the vertical in inertial space ($= -\\dot\\psi$).
+    """
+
+    v: Array
+    vdot: Array
+    psi: Scalar
+    lat: Scalar
+    lon: Scalar
+    twist: Scalar
+
+
+class AbstractMotion(eqx.Module):
+    """A motion of the suspension point. Subclasses implement `position`;
+    `velocity` and `acceleration` default to forward-mode autodiff of it (exact,
+    not finite differences) and may be overridden by closed forms.
+
+    All methods take one scalar time `t` [s] and are written for one trajectory;
+    batch with `jax.vmap`.
+    """
+
+    earth: eqx.AbstractVar[Earth]
+
+    @abc.abstractmethod
+    def position(self, t: ScalarLike) -> Vector3:
+        """Inertial position $R(t)$ of A [m]."""
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        """Inertial velocity $v = \\dot R$ [m/s]."""
+        return jax.jacfwd(self.position)(jnp.asarray(t, dtype=float))
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        """Inertial acceleration $\\dot v = \\ddot R$ [m/s^2]."""
+        return jax.jacfwd(self.velocity)(jnp.asarray(t, dtype=float))
+
+    def n(self, t: ScalarLike) -> Vector3:
+        """Unit radial vector $n = R/|R|$ at A (geocentric zenith), inertial."""
+        r = self.position(t)
+        return r / jnp.linalg.norm(r)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        """Unit horizontal vector along the carrier's heading (inertial); the
+        body axes of short-period perturbations (roll, pitch) hang on it.
+        Default: geographic North."""
+        lat, lon_in = latlon(self.position(t))
+        return east_north(lon_in, lat)[1]
+
+    def twist(self, t: ScalarLike) -> Scalar:
+        """Vertical angular velocity of the East/North axes at A,
+        $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ [rad/s] (physics.md, section 1).
+
+        Written as $n_z (n_x \\dot n_y - n_y \\dot n_x)/(n_x^2 + n_y^2)$ in inertial
+        axes, which is $\\dot\\lambda_{inertial} \\sin\\varphi$; fails at a pole.
+        """
+        t = jnp.asarray(t, dtype=float)
+        nn, dn = jax.jvp(self.n, (t,), (jnp.ones_like(t),))
+        rho2 = nn[0] ** 2 + nn[1] ** 2
+        safe = jnp.where(rho2 > 0, rho2, 1.0)
+        w = nn[2] * (nn[0] * dn[1] - nn[1] * dn[0]) / safe
+        return _pole_guard(w, rho2, "twist")
+
+    def _psi_breakpoints(self) -> Array:
+        """Times [s] where a profile of the motion is not analytic (quadrature
+        interval edges for `psi`). Default: none."""
+        return jnp.zeros((0,))
+
+    def psi(self, t: ScalarLike) -> Scalar:
+        """Angle $\\psi$ from East to the transported axis $f_1$ [rad]:
+        $\\psi(t) = -\\int_0^t w_z\\,ds$, by per-interval Gauss-Legendre quadrature
+        (see the module docstring); $\\dot\\psi = -w_z$ exactly."""
+        return -_integral(
+            _twist_integrand, type(self)._psi_breakpoints, self, as_scalar("t", t)
+        )
+
+    def horizontal(self, t: ScalarLike) -> HorizontalKinematics:
+        """Horizontal kinematics of A in the non-twisting transported frame, the
+        forcing of Magnus (1966) eq. (17): see `HorizontalKinematics`.
+
+        **Arguments:**
+
+        - `t`: time [s].
+
+        **Returns:** a `HorizontalKinematics`.
+        """
+        t = as_scalar("t", t)
+        r, v, a = self.position(t), self.velocity(t), self.acceleration(t)
+        lat, lon_in = latlon(r)
+        east, north = east_north(lon_in, lat)
+        psi = self.psi(t)
+        rot = cis(-psi)
+        return HorizontalKinematics(
+            v=jax.lax.complex(v @ east, v @ north) * rot,
+            vdot=jax.lax.complex(a @ east, a @ north) * rot,
+            psi=psi,
+            lat=lat,
+            lon=wrap(lon_in - self.earth.Omega * t),
+            twist=self.twist(t),
+        )
+
+    def to_east_north(self, z: ArrayLikeC, t: ScalarLike) -> Array:
+        """Transported-frame complex horizontal vector -> East + i North."""
+        return cis(self.psi(t)) * jnp.asarray(z, dtype=complex)
+
+    def from_east_north(self, z: ArrayLikeC, t: ScalarLike) -> Array:
+        """East + i North complex horizontal vector -> transported frame."""
+        return cis(-self.psi(t)) * jnp.asarray(z, dtype=complex)
+
+
+def _twist_integrand(motion, s):
+    return motion.twist(s)
+
+
+def _latitude(name: str, value) -> Array:
+    lat = finite(name, value, "deg")
+    return check(name, lat, jnp.abs(lat) <= 90, "in [-90, 90] deg")
+
+
+class AtRest(AbstractMotion):
+    """A at rest on the rotating Earth at geocentric latitude `lat` [deg] and
+    longitude `lon` [deg]: uniform circular motion about the polar axis,
+    $|v| = \\Omega R \\cos(\\mathrm{lat})$, centripetal $\\dot v$. Closed forms
+    throughout, including $\\psi = -\\Omega t \\sin(\\mathrm{lat})$.
+    """
+
+    lat_deg: Scalar
+    lon_deg: Scalar
+    earth: Earth
+
+    def __init__(
+        self, lat: ScalarLike, lon: ScalarLike = 0.0, earth: Earth | None = None
+    ):
+        self.lat_deg = _latitude("lat", lat)
+        self.lon_deg = finite("lon", lon, "deg")
+        self.earth = default_earth(earth)
+
+    def position(self, t: ScalarLike) -> Vector3:
+        lat = jnp.deg2rad(self.lat_deg)
+        lon = jnp.deg2rad(self.lon_deg) + self.earth.Omega * t
+        return self.earth.R * geocentric_unit(lat, lon)
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        lat = jnp.deg2rad(self.lat_deg)
+        lon = jnp.deg2rad(self.lon_deg) + self.earth.Omega * t
+        s = self.earth.Omega * self.earth.R * jnp.cos(lat)
+        return jnp.stack([-s * jnp.sin(lon), s * jnp.cos(lon), jnp.zeros_like(s)])
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        lat = jnp.deg2rad(self.lat_deg)
+        lon = jnp.deg2rad(self.lon_deg) + self.earth.Omega * t
+        a = self.earth.Omega**2 * self.earth.R * jnp.cos(lat)
+        return jnp.stack([-a * jnp.cos(lon), -a * jnp.sin(lon), jnp.zeros_like(a)])
+
+    def twist(self, t: ScalarLike) -> Scalar:
+        return (
+            self.earth.Omega
+            * jnp.sin(jnp.deg2rad(self.lat_deg))
+            * jnp.ones_like(jnp.asarray(t, dtype=float))
+        )
+
+    def psi(self, t: ScalarLike) -> Scalar:
+        return -self.twist(t) * jnp.asarray(t, dtype=float)
+
+    def horizontal(self, t: ScalarLike) -> HorizontalKinematics:
+        # East/North: v = Omega R cos(lat) east; the centripetal acceleration
+        # Omega^2 R cos(lat), towards the axis, has horizontal part
+        # Omega^2 R cos(lat) sin(lat) to the north.
+        t = as_scalar("t", t)
+        lat = jnp.deg2rad(self.lat_deg)
+        wR = self.earth.Omega * self.earth.R * jnp.cos(lat)
+        psi = self.psi(t)
+        rot = cis(-psi)
+        zero = jnp.zeros_like(wR)
+        return HorizontalKinematics(
+            v=jax.lax.complex(wR, zero) * rot,
+            vdot=jax.lax.complex(zero, self.earth.Omega * wR * jnp.sin(lat)) * rot,
+            psi=psi,
+            lat=lat,
+            lon=wrap(jnp.deg2rad(self.lon_deg)),
+            twist=self.twist(t),
+        )
+
+
+class AbstractEarthFixedMotion(AbstractMotion):
+    """A motion given in closed form in Earth-fixed axes: subclasses implement
+    `_fixed(t)`, the Earth-fixed position $p$, $\\dot p$, $\\ddot p$
+    [m, m/s, m/s^2]. The inertial kinematics follow exactly from the rotation
+    about the polar axis, $R = \\mathrm{Rot}_z(\\Omega t)p$,
+    $v = \\mathrm{Rot}_z(\\Omega t)[\\dot p + \\Omega\\hat z\\times p]$,
+    $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p +
+    \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$ (no autodiff)."""
+
+    @abc.abstractmethod
+    def _fixed(self, t):
+        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ at time `t` [m, m/s, m/s^2]."""
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, _, _ = self._fixed(t)
+        return rot_z(self.earth.Omega * t, p)
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, _ = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        return rot_z(self.earth.Omega * t, pd + jnp.cross(w, p))
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        p, pd, pdd = self._fixed(t)
+        w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+        a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
+        return rot_z(self.earth.Omega * t, a)

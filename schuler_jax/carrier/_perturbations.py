@@ -1,0 +1,367 @@
+"""Short-period perturbations of a carrier (roll, pitch, heave, vibration,
+geographic disturbances), their composition with a base motion, and the
+canonical ship scenario; `DisturbedRest`, a realised disturbance at rest in
+closed form.
+"""
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array
+
+from .._custom_types import Scalar, ScalarLike, Vector3
+from .._frames import east_north, geocentric_unit, latlon, wrap
+from .._validate import as_float, as_scalar, check
+from ._base import AbstractEarthFixedMotion, AbstractMotion, AtRest
+from ._courses import Course, SpeedChange, Turn, _exp_map
+from ._earth import Earth
+
+
+def _multisine_arrays(amplitude, period, phase, amp_name, unit):
+    amplitude = jnp.atleast_1d(as_float(amp_name, amplitude))
+    period = jnp.atleast_1d(as_float("period", period))
+    phase = jnp.broadcast_to(jnp.atleast_1d(as_float("phase", phase)), period.shape)
+    if amplitude.shape != period.shape:
+        raise ValueError(
+            f"`{amp_name}` and `period` must have the same shape (one entry per "
+            f"sine); got {amplitude.shape} and {period.shape}."
+        )
+    amplitude = check(
+        amp_name,
+        amplitude,
+        jnp.all(jnp.isfinite(amplitude) & (amplitude >= 0)),
+        f">= 0 {unit}",
+    )
+    period = check(
+        "period", period, jnp.all(jnp.isfinite(period) & (period > 0)), "> 0 s"
+    )
+    phase = check("phase", phase, jnp.all(jnp.isfinite(phase)), "real [rad]")
+    return amplitude, period, phase
+
+
+def _sines(amplitude, period, phase, t):
+    return jnp.sum(amplitude * jnp.sin(2 * jnp.pi * t / period + phase))
+
+
+class AbstractPerturbation(eqx.Module):
+    """Short-period motion of A relative to its carrier, superposed in `Composite`.
+
+    `offset(t)` is the displacement of A [m] in the carrier's body axes
+    (forward, left, up) when `frame == "body"`, or in geographic axes
+    (east, north, up) when `frame == "geographic"`. Offsets add (valid for the
+    small angles of ship motion).
+    """
+
+    frame = "body"
+
+    @abc.abstractmethod
+    def offset(self, t: ScalarLike) -> Vector3:
+        """Displacement of A [m] in the perturbation's `frame`."""
+
+
+class Roll(AbstractPerturbation):
+    """Roll of the carrier about its forward axis, seen at a lever arm.
+
+    $\theta(t) = \\sum_k \theta_k \\sin(2\\pi t/T_k + \\phi_k)$ (multi-sine with
+    arrays); A at body position `lever` from the roll centre moves by
+    $R_x(\theta)\\,l - l$ (exact rotation, not linearised).
+
+    **Arguments:**
+
+    - `amplitude`: roll amplitude(s) [deg], >= 0.
+    - `period`: period(s) [s], > 0 (ship roll: 5-20 s).
+    - `phase`: phase(s) [rad].
+    - `lever`: (forward, left, up) position of A relative to the roll centre [m].
+    """
+
+    amplitude: Array
+    period: Array
+    phase: Array
+    lever: Vector3
+
+    def __init__(self, amplitude, period, phase=0.0, lever=(0.0, 0.0, 10.0)):
+        self.amplitude, self.period, self.phase = _multisine_arrays(
+            amplitude, period, phase, "amplitude", "deg"
+        )
+        lever = as_float("lever", lever)
+        if lever.shape != (3,):
+            raise ValueError(f"`lever` must have shape (3,), got {lever.shape}.")
+        self.lever = check("lever", lever, jnp.all(jnp.isfinite(lever)), "real [m]")
+
+    def angle(self, t: ScalarLike) -> Scalar:
+        """Roll angle [rad], positive to port-up (right-handed about forward)."""
+        return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
+
+    def offset(self, t):
+        th = self.angle(t)
+        c, s = jnp.cos(th), jnp.sin(th)
+        f, left, u = self.lever[0], self.lever[1], self.lever[2]
+        return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
+
+
+class Pitch(Roll):
+    """Pitch of the carrier about its left (athwartship) axis, seen at a lever
+    arm: as `Roll`, rotating about the left axis (positive: bow down,
+    right-handed). Arguments as `Roll`; `lever` default 20 m forward."""
+
+    def __init__(self, amplitude, period, phase=0.0, lever=(20.0, 0.0, 0.0)):
+        super().__init__(amplitude, period, phase, lever)
+
+    def offset(self, t):
+        th = self.angle(t)
+        c, s = jnp.cos(th), jnp.sin(th)
+        f, left, u = self.lever[0], self.lever[1], self.lever[2]
+        return jnp.stack([f * (c - 1) + u * s, 0.0 * left, -f * s + u * (c - 1)])
+
+
+class Heave(AbstractPerturbation):
+    """Vertical oscillation of A: $h(t) = \\sum_k h_k\\sin(2\\pi t/T_k + \\phi_k)$
+    along the radial (|R| varies, so the model sees $\\dot v \\cdot n \ne 0$).
+
+    **Arguments:** `amplitude` [m] >= 0, `period` [s] > 0, `phase` [rad]
+    (scalars or equal-length arrays).
+    """
+
+    amplitude: Array
+    period: Array
+    phase: Array
+
+    def __init__(self, amplitude, period, phase=0.0):
+        self.amplitude, self.period, self.phase = _multisine_arrays(
+            amplitude, period, phase, "amplitude", "m"
+        )
+
+    def offset(self, t):
+        h = _sines(self.amplitude, self.period, self.phase, t)
+        return jnp.stack([0.0 * h, 0.0 * h, h])
+
+
+class Vibration(AbstractPerturbation):
+    r"""Machinery vibration of A: $\sum_k a_k \sin(2\pi f_k t + \phi_k)$ with
+    a displacement amplitude vector $a_k$ in body axes.
+
+    **Arguments:**
+
+    - `amplitude`: (k, 3) displacement amplitudes (forward, left, up) [m].
+    - `frequency`: (k,) frequencies [Hz], > 0.
+    - `phase`: (k,) phases [rad].
+    """
+
+    amplitude: Array
+    frequency: Array
+    phase: Array
+
+    def __init__(self, amplitude, frequency, phase=0.0):
+        amplitude = jnp.atleast_2d(as_float("amplitude", amplitude))
+        frequency = jnp.atleast_1d(as_float("frequency", frequency))
+        if amplitude.shape != frequency.shape + (3,):
+            raise ValueError(
+                "`amplitude` must have shape (k, 3) for k = len(frequency); got "
+                f"{amplitude.shape} and {frequency.shape}."
+            )
+        self.amplitude = check(
+            "amplitude", amplitude, jnp.all(jnp.isfinite(amplitude)), "real [m]"
+        )
+        self.frequency = check(
+            "frequency",
+            frequency,
+            jnp.all(jnp.isfinite(frequency) & (frequency > 0)),
+            "> 0 Hz",
+        )
+        phase = jnp.broadcast_to(
+            jnp.atleast_1d(as_float("phase", phase)), frequency.shape
+        )
+        self.phase = check("phase", phase, jnp.all(jnp.isfinite(phase)), "real [rad]")
+
+    def offset(self, t):
+        s = jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
+        return jnp.sum(self.amplitude * s[:, None], axis=0)
+
+
+class GeographicDisturbance(AbstractPerturbation):
+    r"""A realised horizontal disturbance (e.g. `realise_lines(spectrum, key)`)
+    as Earth-relative displacement of A in East/North: the displacement is the
+    exact double integral of the multi-sine acceleration, $x = -\sum c_k
+    e^{iW_kt}/W_k^2$ (East + i North).
+
+    **Arguments:**
+
+    - `multisine`: a `MultiSine` (complex acceleration [m/s^2], East + i North).
+    """
+
+    frame = "geographic"
+    multisine: eqx.Module
+
+    def offset(self, t):
+        x = self.multisine.displacement(t)
+        return jnp.stack([jnp.real(x), jnp.imag(x), jnp.zeros(())])
+
+
+class Composite(AbstractMotion):
+    """A carrier with short-period motions of A superposed: roll, pitch, heave,
+    vibration, realised disturbances.
+
+    The offsets are summed; the horizontal part is carried onto the sphere
+    along a great circle from the carrier's point (exponential map) and the
+    vertical part changes the radius, so without vertical offsets |R| stays
+    the carrier's. Velocity and acceleration are exact derivatives.
+
+    `psi` is the carrier's plus a closed-form first-order correction for the
+    longitude offset, $-[\\delta\\lambda\\sin\varphi]_0^t$; what it leaves is
+    bounded by $\\Omega |\\delta|/R$ times the offset's period (~1e-11 rad for a
+    10 m lever arm and 10 s roll) plus $O(|\\delta|^2/R^2)$.
+
+    **Arguments:**
+
+    - `carrier`: the motion of the carrier (any `AbstractMotion`).
+    - `perturbations`: a tuple of `AbstractPerturbation`.
+    """
+
+    carrier: AbstractMotion
+    perturbations: tuple
+
+    def __init__(self, carrier: AbstractMotion, perturbations=()):
+        if not isinstance(carrier, AbstractMotion):
+            raise ValueError(f"`carrier` must be an AbstractMotion, got {carrier!r}.")
+        perturbations = tuple(perturbations)
+        for p in perturbations:
+            if not isinstance(p, AbstractPerturbation):
+                raise ValueError(f"`perturbations` must hold perturbations, got {p!r}.")
+        self.carrier = carrier
+        self.perturbations = perturbations
+
+    @property
+    def earth(self) -> Earth:
+        return self.carrier.earth
+
+    def _offsets(self, t):
+        body = jnp.zeros(3)
+        geo = jnp.zeros(3)
+        for p in self.perturbations:
+            if p.frame == "geographic":
+                geo = geo + p.offset(t)
+            else:
+                body = body + p.offset(t)
+        return body, geo
+
+    def position(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        c = self.carrier.position(t)
+        r = jnp.linalg.norm(c)
+        nc = c / r
+        fwd = self.carrier.forward(t)
+        left = jnp.cross(nc, fwd)
+        lat, lon_in = latlon(c)
+        east, north = east_north(lon_in, lat)
+        body, geo = self._offsets(t)
+        tangent = body[0] * fwd + body[1] * left + geo[0] * east + geo[1] * north
+        return (r + body[2] + geo[2]) * _exp_map(nc, tangent, r)
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        return self.carrier.forward(t)
+
+    def _dlon_sinlat(self, t):
+        lat_c, lon_c = latlon(self.carrier.position(t))
+        _, lon_a = latlon(self.position(t))
+        return wrap(lon_a - lon_c) * jnp.sin(lat_c)
+
+    def psi(self, t: ScalarLike) -> Scalar:
+        t = as_scalar("t", t)
+        return (
+            self.carrier.psi(t)
+            - self._dlon_sinlat(t)
+            + self._dlon_sinlat(jnp.zeros_like(t))
+        )
+
+
+def ship_scenario(
+    lat: ScalarLike = 45.0,
+    lon: ScalarLike = 0.0,
+    heading: ScalarLike = 0.0,
+    speed: ScalarLike = 10.0,
+    speed_change: ScalarLike = 5.0,
+    speed_change_start: ScalarLike = 600.0,
+    speed_change_duration: ScalarLike = 120.0,
+    turn: ScalarLike = 90.0,
+    turn_start: ScalarLike = 1800.0,
+    turn_rate: ScalarLike = 0.5,
+    turn_ramp: ScalarLike = 30.0,
+    roll_period: ScalarLike = 10.0,
+    roll_amplitude: ScalarLike = 5.0,
+    roll_lever: tuple = (0.0, 0.0, 10.0),
+    earth: Earth | None = None,
+) -> Composite:
+    """The one-hour ship scenario used by the later models and benchmarks.
+
+    A ship at `lat` [deg N] heading `heading` [deg] at `speed` [m/s] on a great
+    circle speeds up by `speed_change` [m/s] from `speed_change_start` [s] over
+    `speed_change_duration` [s], turns by `turn` [deg] from `turn_start` [s] at
+    `turn_rate` [deg/s] with `turn_ramp` [s] ramps, and rolls with
+    `roll_amplitude` [deg] and `roll_period` [s], seen at `roll_lever` [m]
+    (forward, left, up) from the roll centre. All accelerations are C^1 in
+    time (quintic smoothsteps); everything happens within the first hour.
+
+    **Returns:** a `Composite` of a `Course` and a `Roll`.
+    """
+    course = Course(
+        lat,
+        lon,
+        heading,
+        speed,
+        (SpeedChange(speed_change_start, speed_change, speed_change_duration),),
+        (Turn(turn_start, turn, turn_rate, turn_ramp),),
+        earth,
+    )
+    return Composite(course, (Roll(roll_amplitude, roll_period, 0.0, roll_lever),))
+
+
+class DisturbedRest(AbstractEarthFixedMotion):
+    """A at rest on the rotating Earth plus a realised horizontal disturbance,
+    in closed form: the cheap motion for realisation scenarios (a
+    `Composite(AtRest, (GeographicDisturbance,))` is the same physics, but its
+    general exponential map makes diffrax compile for minutes under `grad`).
+
+    Earth-fixed position $p(t) = R n_0 + x_E(t) e_0 + x_N(t) u_0$ in the
+    tangent plane at the start point ($x = x_E + i x_N$ the multi-sine's
+    displacement, East/North unit vectors $e_0$, $u_0$), so $|R|$ rises by
+    $|x|^2/(2R)$ (1e-7 m for 1 m: negligible). The inertial kinematics follow
+    exactly (`AbstractEarthFixedMotion`).
+
+    **Arguments:**
+
+    - `lat`, `lon`: the point [deg] (geocentric latitude, |lat| < 90).
+    - `multisine`: a `MultiSine` of the Earth-relative horizontal acceleration,
+        East + i North [m/s^2] (e.g. `realise_lines(spectrum, key)`).
+    - `earth`: the `Earth` (default `Earth()`).
+    """
+
+    lat_deg: Array
+    lon_deg: Array
+    multisine: eqx.Module
+    earth: Earth
+
+    def __init__(self, lat, multisine, lon=0.0, earth: Earth | None = None):
+        rest = AtRest(lat, lon, earth)
+        self.lat_deg, self.lon_deg, self.earth = rest.lat_deg, rest.lon_deg, rest.earth
+        self.multisine = multisine
+
+    def undisturbed(self) -> "DisturbedRest":
+        """The same point without the disturbance (all amplitudes zero): the
+        kinematics of `AtRest(lat, lon)`, with this motion's pytree structure
+        (the natural `reference` of a `TimeScenario`, simulated in one batch
+        with it)."""
+        ms = self.multisine
+        return eqx.tree_at(lambda m: m.multisine.c, self, jnp.zeros_like(ms.c))
+
+    def _fixed(self, t):
+        lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)
+        n0 = geocentric_unit(lat, lon)
+        e0, u0 = east_north(lon, lat)
+        ms = self.multisine
+        x, xd, xdd = ms.displacement(t), ms.velocity(t), ms.acceleration(t)
+
+        def vec(z):
+            return jnp.real(z) * e0 + jnp.imag(z) * u0
+
+        return self.earth.R * n0 + vec(x), vec(xd), vec(xdd)

@@ -1,0 +1,52 @@
+"""The gyro-pendulum: its design parameters, the closed forms of Magnus
+(1966) (modes (18)/(19), tuning (11), (25), (26)), the linear model (17) in
+its three forms, the nonlinear model (8) with the fast-gyro solver, and the
+comparison of the two.
+"""
+
+from ._closed_forms import (
+    Modes as Modes,
+    Tuning as Tuning,
+    body_pendulum_period as body_pendulum_period,
+    body_pendulum_stable as body_pendulum_stable,
+    body_pendulum_tuning as body_pendulum_tuning,
+    fast_gyro_modes as fast_gyro_modes,
+    fast_gyro_tuning as fast_gyro_tuning,
+    modes as modes,
+    stiffness as stiffness,
+    tuning as tuning,
+    tuning_cubic as tuning_cubic,
+    tuning_residual as tuning_residual,
+)
+from ._compare import (
+    ModelComparison as ModelComparison,
+    compare_models as compare_models,
+    nonlinear_initial_state as nonlinear_initial_state,
+)
+from ._design import (
+    GyroPendulum as GyroPendulum,
+)
+from ._fast_gyro import (
+    FastGyro as FastGyro,
+)
+from ._linear import (
+    ClosedFormSolution as ClosedFormSolution,
+    LinearModelWarning as LinearModelWarning,
+    LinearSolution as LinearSolution,
+    TransferFunction as TransferFunction,
+    acceleration_variance as acceleration_variance,
+    band_acceleration_variances as band_acceleration_variances,
+    linear_closed_form as linear_closed_form,
+    quasi_steady_state as quasi_steady_state,
+    simulate_linear as simulate_linear,
+    transfer_function as transfer_function,
+)
+from ._nonlinear import (
+    GyroField as GyroField,
+    NonlinearResults as NonlinearResults,
+    NonlinearSolution as NonlinearSolution,
+    SphereField as SphereField,
+    default_initial_state as default_initial_state,
+    forcing as forcing,
+    simulate_nonlinear as simulate_nonlinear,
+)

@@ -1,0 +1,14 @@
+"""Plots (matplotlib, Agg-safe): Bode diagrams, deviations, model comparisons,
+nutation cones, tracks and spectra. Each returns the matplotlib Axes.
+"""
+
+from ._linear import (
+    plot_bode as plot_bode,
+    plot_deviation as plot_deviation,
+)
+from ._motion import plot_spectrum as plot_spectrum, plot_track as plot_track
+from ._nonlinear import (
+    plot_comparison as plot_comparison,
+    plot_cone as plot_cone,
+    plot_deviations as plot_deviations,
+)
