@@ -49,6 +49,7 @@ from .carrier import (
     frequency_grid as frequency_grid,
     geocentric_unit as geocentric_unit,
     great_circle as great_circle,
+    local_axes as local_axes,
     realise as realise,
     realise_lines as realise_lines,
     ship_scenario as ship_scenario,
@@ -67,7 +68,6 @@ from .design import (
     horizon_kernel as horizon_kernel,
     linear_time_domain as linear_time_domain,
     modal_coefficients as modal_coefficients,
-    nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
     nonlinear_time_domain as nonlinear_time_domain,
     optimise as optimise,
     run_study as run_study,
@@ -115,6 +115,7 @@ from .gyro import (
     linear_closed_form as linear_closed_form,
     modes as modes,
     nonlinear_initial_state as nonlinear_initial_state,
+    nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
     quasi_steady_state as quasi_steady_state,
     simulate_linear as simulate_linear,
     simulate_nonlinear as simulate_nonlinear,
@@ -123,6 +124,8 @@ from .gyro import (
     tuning as tuning,
     tuning_cubic as tuning_cubic,
     tuning_residual as tuning_residual,
+    velocity_term as velocity_term,
+    vertical_initial_state as vertical_initial_state,
 )
 from .plot import (
     plot_bode as plot_bode,

@@ -14,6 +14,7 @@ from ._base import (
     AbstractMotion as AbstractMotion,
     AtRest as AtRest,
     HorizontalKinematics as HorizontalKinematics,
+    local_axes as local_axes,
 )
 from ._courses import (
     Course as Course,
@@ -24,7 +25,11 @@ from ._courses import (
     great_circle as great_circle,
 )
 from ._earth import (
+    G_EARTH as G_EARTH,
+    OMEGA_EARTH as OMEGA_EARTH,
+    R_EARTH as R_EARTH,
     Earth as Earth,
+    default_earth as default_earth,
 )
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,

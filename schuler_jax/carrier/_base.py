@@ -26,6 +26,7 @@ JVP, so the frame's twist rate is exact, not a quadrature derivative.
 
 import abc
 import functools
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -155,6 +156,19 @@ class AbstractMotion(eqx.Module):
     """
 
     earth: eqx.AbstractVar[Earth]
+    # Whether `horizontal` is a closed form of this class (psi included), which
+    # the linear solvers then use instead of carrying psi themselves. Set
+    # automatically for a class that defines its own `horizontal` (a closed
+    # form, or user-supplied forcing), unless the class sets it explicitly.
+    closed_form_horizontal: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if (
+            "horizontal" in cls.__dict__
+            and "closed_form_horizontal" not in cls.__dict__
+        ):
+            cls.closed_form_horizontal = True
 
     @abc.abstractmethod
     def position(self, t: ScalarLike) -> Vector3:
@@ -345,3 +359,18 @@ class AbstractEarthFixedMotion(AbstractMotion):
         w = self.earth.Omega * jnp.array([0.0, 0.0, 1.0])
         a = pdd + 2 * jnp.cross(w, pd) + jnp.cross(w, jnp.cross(w, p))
         return rot_z(self.earth.Omega * t, a)
+
+
+def local_axes(
+    motion: AbstractMotion, t: ScalarLike
+) -> tuple[Vector3, Vector3, Vector3]:
+    """The local geocentric vertical $n = R/|R|$ and the unit East and North
+    vectors at A at time `t` [s], inertial axes (East = $\\hat z\\times n$
+    normalised; undefined at the poles)."""
+    R = motion.position(t)
+    n = R / jnp.linalg.norm(R)
+    # Inertial z is the polar axis: east = z x n, normalised.
+    z = jnp.array([0.0, 0.0, 1.0])
+    east = jnp.cross(z, n)
+    east = east / jnp.linalg.norm(east)
+    return n, east, jnp.cross(n, east)

@@ -36,8 +36,8 @@ def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:
 
 
 def _build(args, z_M: float = 0.0):
-    from ..carrier._earth import Earth
-    from ..gyro._design import GyroPendulum
+    from ..carrier import Earth
+    from ..gyro import GyroPendulum
 
     earth = Earth(R=args.R, g=args.g)
     design = GyroPendulum(m=args.m, A=args.A, C=args.C, z_M=z_M, H0=args.H0)
@@ -45,7 +45,7 @@ def _build(args, z_M: float = 0.0):
 
 
 def _modes(args) -> CommandResult:
-    from ..gyro._closed_forms import modes
+    from ..gyro import modes
 
     design, earth = _build(args, args.z_M)
     md = modes(design, earth)
@@ -71,7 +71,7 @@ def _modes(args) -> CommandResult:
 
 
 def _tune(args) -> CommandResult:
-    from ..gyro._closed_forms import tuning
+    from ..gyro import tuning
 
     design, earth = _build(args)
     tn = tuning(design, earth)

@@ -17,12 +17,7 @@ to south, east and up (default: from rest; --v0 alone is a vertical throw).
 def _freefall(args) -> CommandResult:
     import diffrax
 
-    from ..freefall._freefall import (
-        FreeFall,
-        east_coriolis_leading,
-        landing,
-        solve_freefall,
-    )
+    from ..freefall import FreeFall, east_coriolis_leading, landing, solve_freefall
 
     cosines = (args.cos_alpha, args.cos_beta, args.cos_gamma)
     if all(c is None for c in cosines):
@@ -94,8 +89,8 @@ def _freefall(args) -> CommandResult:
 
 
 def register_freefall(subparsers: argparse._SubParsersAction) -> None:
-    from ..carrier._earth import OMEGA_EARTH
-    from ..freefall._freefall import G_BAR, SIDEREAL_DAY
+    from ..carrier import OMEGA_EARTH
+    from ..freefall import G_BAR, SIDEREAL_DAY
 
     parser = subparsers.add_parser(
         "freefall",

@@ -35,7 +35,7 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
 
 def add_earth_args(parser: argparse.ArgumentParser) -> None:
     """`--R` and `--g` (defaults: Magnus's spherical Earth)."""
-    from ..carrier._earth import G_EARTH, R_EARTH
+    from ..carrier import G_EARTH, R_EARTH
 
     g = parser.add_argument_group("Earth model")
     g.add_argument(

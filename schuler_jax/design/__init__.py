@@ -27,6 +27,5 @@ from ._study import (
 from ._time_objectives import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,
-    nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
     soft_peak as soft_peak,
 )

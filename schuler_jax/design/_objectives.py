@@ -33,9 +33,8 @@ import jax.numpy as jnp
 from .._custom_types import Scalar, ScalarLike
 from .._validate import check, is_concrete, positive
 from .._x64 import ensure_x64
-from ..carrier._earth import Earth, default_earth
-from ..gyro._closed_forms import fast_gyro_tuning, modes
-from ..gyro._design import GyroPendulum
+from ..carrier import Earth, default_earth
+from ..gyro import GyroPendulum, fast_gyro_tuning, modes
 
 # Default memory of four hours: about three Schuler periods.
 DEFAULT_HORIZON = 4 * 3600.0
@@ -110,7 +109,7 @@ def band_mean_squares(
     """
     ensure_x64()
     if horizon is None:
-        from ..gyro._linear import band_acceleration_variances
+        from ..gyro import band_acceleration_variances
 
         return band_acceleration_variances(design, spectrum, earth, n=n)
     w1, w2, _, _ = modal_coefficients(design, earth)

@@ -26,10 +26,8 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from .._x64 import ensure_x64
-from ..carrier._earth import Earth
-from ..gyro._closed_forms import modes
-from ..gyro._design import GyroPendulum
-from ..gyro._linear import simulate_linear
+from ..carrier import Earth
+from ..gyro import GyroPendulum, modes, simulate_linear
 from ._objectives import DEFAULT_HORIZON, band_mean_squares
 
 # --------------------------------------------------------------------------
@@ -255,7 +253,7 @@ def nonlinear_time_domain(
     where `sol.result` is not successful (solver failure, unstable design,
     deviation bound exceeded). Needs `design` and `motion`.
     """
-    from ..gyro._nonlinear import NonlinearResults, simulate_nonlinear
+    from ..gyro import NonlinearResults, simulate_nonlinear
 
     def fn(s):
         design, motion = s["design"], s["motion"]

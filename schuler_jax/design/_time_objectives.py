@@ -62,17 +62,18 @@ from jaxtyping import Array, Float
 
 from .._custom_types import Scalar, ScalarLike
 from .._x64 import ensure_x64
-from ..carrier._base import AbstractMotion, AtRest
-from ..carrier._courses import Course, GreatCircleCourse
-from ..carrier._perturbations import (
+from ..carrier import (
+    AbstractMotion,
+    AtRest,
     Composite,
+    Course,
     DisturbedRest,
     GeographicDisturbance,
+    GreatCircleCourse,
     Roll,
     Vibration,
 )
-from ..gyro._closed_forms import stiffness
-from ..gyro._design import GyroPendulum
+from ..gyro import GyroPendulum, stiffness
 
 MODELS = ("linear", "nonlinear")
 GRADIENTS = ("forward", "reverse")
@@ -547,7 +548,7 @@ def _controller(obj):
 def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> Array:
     """`LinearSolution.acceleration_term` of (17) at the window's samples, from
     the quasi-steady state at `s.t0`."""
-    from ..gyro._linear import simulate_linear
+    from ..gyro import simulate_linear
 
     kw = {} if obj.solver is None else {"solver": obj.solver}
     sol = simulate_linear(
@@ -564,38 +565,16 @@ def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> 
     return sol.acceleration_term
 
 
-def nonlinear_quasi_steady_state(design: GyroPendulum, motion: AbstractMotion, t0):
-    """The nonlinear model's initial state that the linear quasi-steady start
-    describes (`quasi_steady_state`): the axis deviated by the velocity term
-    $d_0 = iH_0v_{EN}(t_0)/(Rk)$ of (24), $e_0 = \\sqrt{1 - |d_0|^2}\\,n_0 + d_0$,
-    at rest in the non-twisting frame, $\\dot e_0 = \\dot n_0 - (d_0\\cdot\\dot n_0)n_0$
-    (a parallel-transported horizontal vector changes only along $n$).
-
-    **Returns:** `(e0, edot0)` (inertial axes) [-, 1/s].
-    """
-    from ..gyro._nonlinear import _local_axes
-
-    earth = motion.earth
-    n0, east, north = _local_axes(motion, t0)
-    v0 = motion.velocity(t0)
-    r0 = jnp.linalg.norm(motion.position(t0))
-    kfac = design.H0 / (earth.R * stiffness(design, earth))
-    # i * (v_E + i v_N) * kfac = kfac * (-v_N + i v_E).
-    d_e, d_n = -kfac * (v0 @ north), kfac * (v0 @ east)
-    dvec = d_e * east + d_n * north
-    e0 = jnp.sqrt(1.0 - d_e**2 - d_n**2) * n0 + dvec
-    ndot0 = (v0 - (v0 @ n0) * n0) / r0
-    return e0, ndot0 - (dvec @ ndot0) * n0
-
-
 def _nonlinear_acceleration_term(
     design, motion, s: TimeScenario, obj, adjoint
 ) -> Array:
     """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
     samples, East + i North [rad]."""
-    from ..gyro._nonlinear import simulate_nonlinear
+    from ..gyro import simulate_nonlinear
 
     earth = motion.earth
+    from ..gyro import nonlinear_quasi_steady_state
+
     e0, edot0 = nonlinear_quasi_steady_state(design, motion, s.t0)
     ts = s.ts
     sol = simulate_nonlinear(
@@ -622,6 +601,5 @@ __all__ = [
     "DisturbedRest",
     "TimeObjective",
     "TimeScenario",
-    "nonlinear_quasi_steady_state",
     "soft_peak",
 ]

@@ -21,13 +21,20 @@ from ._closed_forms import (
 from ._compare import (
     ModelComparison as ModelComparison,
     compare_models as compare_models,
-    nonlinear_initial_state as nonlinear_initial_state,
 )
 from ._design import (
     GyroPendulum as GyroPendulum,
 )
 from ._fast_gyro import (
     FastGyro as FastGyro,
+)
+from ._initial import (
+    default_initial_state as default_initial_state,
+    nonlinear_initial_state as nonlinear_initial_state,
+    nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
+    quasi_steady_state as quasi_steady_state,
+    velocity_term as velocity_term,
+    vertical_initial_state as vertical_initial_state,
 )
 from ._linear import (
     ClosedFormSolution as ClosedFormSolution,
@@ -37,7 +44,6 @@ from ._linear import (
     acceleration_variance as acceleration_variance,
     band_acceleration_variances as band_acceleration_variances,
     linear_closed_form as linear_closed_form,
-    quasi_steady_state as quasi_steady_state,
     simulate_linear as simulate_linear,
     transfer_function as transfer_function,
 )
@@ -46,7 +52,6 @@ from ._nonlinear import (
     NonlinearResults as NonlinearResults,
     NonlinearSolution as NonlinearSolution,
     SphereField as SphereField,
-    default_initial_state as default_initial_state,
     forcing as forcing,
     simulate_nonlinear as simulate_nonlinear,
 )

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 
 from .._custom_types import BoolScalar, Scalar
-from ..carrier._earth import Earth, default_earth
+from ..carrier import Earth, default_earth
 from ._design import GyroPendulum
 
 _TWO_PI = 2 * jnp.pi

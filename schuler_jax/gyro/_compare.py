@@ -48,9 +48,10 @@ from .._custom_types import Scalar, ScalarLike
 from .._frames import as_complex, cis
 from .._validate import is_concrete
 from .._x64 import ensure_x64
-from ..carrier._base import AbstractMotion
+from ..carrier import AbstractMotion
 from ._closed_forms import modes
 from ._design import GyroPendulum
+from ._initial import nonlinear_initial_state
 from ._linear import _default_dt0, _initial_state, _transported
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
 
@@ -177,36 +178,6 @@ class ModelComparison(eqx.Module):
         out["max_speed_ratio"] = float(self.max_speed_ratio)
         out["max_deviation"] = float(self.max_deviation)
         return out
-
-
-def nonlinear_initial_state(
-    motion: AbstractMotion, t0: ScalarLike, d0, d0_dot, psi0
-) -> tuple[Array, Array]:
-    """The state of (8) whose horizontal deviation and rate in the transported
-    frame are exactly `d0` [rad] and `d0_dot` [rad/s] at `t0`, so that (8) and
-    (17) start from the same state (to all orders, not just the first):
-    $e_0 = \\sqrt{1 - |\\delta|^2}\\,n + \\delta$ and
-    $\\dot e_{0,h} = \\dot d + \\sqrt{1 - |\\delta|^2}\\,\\dot n$, the radial part of
-    $\\dot e_0$ from $e \\cdot \\dot e = 0$ ($\\delta$: `d0` as a 3-D horizontal
-    vector; transported axes $f_1 + i f_2$ = East/North turned by `psi0`).
-
-    **Returns:** `(e0, edot0)`, inertial axes.
-    """
-    from ._nonlinear import _local_axes
-
-    n, east, north = _local_axes(motion, t0)
-    r = jnp.linalg.norm(motion.position(t0))
-    v = motion.velocity(t0)
-    ndot = (v - (v @ n) * n) / r
-    rot = cis(psi0)
-    d_en, dd_en = rot * d0, rot * d0_dot
-    delta = d_en.real * east + d_en.imag * north
-    c = jnp.sqrt(1 - delta @ delta)
-    e0 = c * n + delta
-    edot_h = dd_en.real * east + dd_en.imag * north + c * ndot
-    # e . edot = 0: (c n + delta) . (edot_h + x n) = 0.
-    x = -(delta @ edot_h) / c
-    return e0, edot_h + x * n
 
 
 def compare_models(
@@ -375,4 +346,4 @@ def _compare(
     )
 
 
-__all__ = ["ModelComparison", "compare_models", "nonlinear_initial_state"]
+__all__ = ["ModelComparison", "compare_models"]

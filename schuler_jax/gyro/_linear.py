@@ -25,10 +25,10 @@ from jaxtyping import Array, Complex, Float
 from .._custom_types import Scalar, ScalarLike
 from .._frames import as_complex, cis, east_north, latlon
 from .._x64 import ensure_x64
-from ..carrier._base import AbstractMotion
-from ..carrier._earth import Earth
+from ..carrier import AbstractMotion, Earth
 from ._closed_forms import modes, stiffness
 from ._design import GyroPendulum
+from ._initial import quasi_steady_state, velocity_term
 
 # Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
 # these, terms of relative size |d|^2 and |v|^2/(gR) that (17) drops exceed
@@ -148,7 +148,9 @@ class LinearSolution(eqx.Module):
     - `ts`: times [s].
     - `d`: complex deviation $d = e - n$ in the transported frame [rad].
     - `d_dot`: its rate [rad/s].
-    - `d_east_north`: $d$ in geographic axes, $d_E + i d_N$ [rad].
+    - `deviation`: $d$ in geographic axes, $d_E + i d_N$ [rad]: the same name
+        and meaning as `NonlinearSolution.deviation` (`d_east_north` is an
+        alias).
     - `velocity_term`: $iH_0 v/(Rk)$ of (24) (Earth-rate and speed error) [rad].
     - `free_term`: the free nutation and precession set by the initial state,
         $d^*_{10}e^{i\\omega_1 t} + d^*_{20}e^{i\\omega_2 t}$, eq. (23)/(24) [rad].
@@ -162,7 +164,7 @@ class LinearSolution(eqx.Module):
     ts: Float[Array, " times"]
     d: Complex[Array, " times"]
     d_dot: Complex[Array, " times"]
-    d_east_north: Complex[Array, " times"]
+    deviation: Complex[Array, " times"]
     velocity_term: Complex[Array, " times"]
     free_term: Complex[Array, " times"]
     acceleration_term: Complex[Array, " times"]
@@ -172,29 +174,16 @@ class LinearSolution(eqx.Module):
     stats: dict
 
     @property
+    def d_east_north(self) -> Complex[Array, " times"]:
+        """Alias of `deviation` ($d_E + i d_N$ [rad])."""
+        return self.deviation
+
+    @property
     def within_linear_range(self):
         """Whether $|d|$ and $|v|/\\sqrt{gR}$ stayed in the documented range."""
         return (self.max_deviation <= MAX_LINEAR_DEVIATION) & (
             self.max_speed_ratio <= MAX_SPEED_RATIO
         )
-
-
-def quasi_steady_state(
-    design: GyroPendulum, motion: AbstractMotion, t0: ScalarLike = 0.0
-) -> tuple[Complex[Array, ""], Complex[Array, ""]]:
-    """Initial state with no free oscillation, eq. (23) with $d^*_{10} = d^*_{20} = 0$:
-    $d(t_0) = iH_0 v_0/(Rk)$, $\\dot d(t_0) = 0$ (transported frame) [rad, rad/s].
-
-    Starting here, (24) holds with only the velocity and acceleration terms: no
-    spurious Schuler (precession) or nutation oscillation is excited at $t_0$.
-    """
-    d0 = _velocity_term(design, motion.earth, motion.horizontal(t0).v)
-    return d0, jnp.zeros_like(d0)
-
-
-def _velocity_term(design, earth, v):
-    """The velocity term $iH_0 v/(Rk)$ of (24) for transported-frame `v` [rad]."""
-    return 1j * as_complex(design.H0 / (earth.R * stiffness(design, earth))) * v
 
 
 def _modal_amplitudes(d0, d0_dot, w1, w2):
@@ -244,7 +233,7 @@ def _east_north_kinematics(motion: AbstractMotion, t):
 def _has_own_horizontal(motion: AbstractMotion) -> bool:
     """Whether the motion gives its transported-frame kinematics itself (a
     closed form, e.g. `AtRest`, or user-supplied forcing): then use it."""
-    return type(motion).horizontal is not AbstractMotion.horizontal
+    return type(motion).closed_form_horizontal
 
 
 def _transported(motion: AbstractMotion, t, psi):
@@ -265,7 +254,7 @@ def _initial_state(design, motion: AbstractMotion, t0, d0, d0_dot):
     psi0 = motion.horizontal(t0).psi if _has_own_horizontal(motion) else motion.psi(t0)
     v0, _, psi_dot0, _ = _transported(motion, t0, psi0)
     if d0 is None:
-        d0 = _velocity_term(design, motion.earth, v0)
+        d0 = velocity_term(design, motion.earth, v0)
     d0 = jnp.asarray(d0, dtype=jnp.complex128)
     d0_dot = jnp.zeros_like(d0) if d0_dot is None else d0_dot
     return psi0, v0, psi_dot0, d0, jnp.asarray(d0_dot, dtype=jnp.complex128)
@@ -445,7 +434,7 @@ def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
     earth = motion.earth
     # psi at the save times comes from the solver's state: no quadrature here.
     v, _, _, psi = jax.vmap(lambda t, p: _transported(motion, t, p))(ts, psi)
-    vel = _velocity_term(design, earth, v)
+    vel = velocity_term(design, earth, v)
     w1, w2 = md.omega_nutation, md.omega_precession
     s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
     tau = ts - t0
@@ -455,7 +444,7 @@ def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
         ts=ts,
         d=d,
         d_dot=d_dot,
-        d_east_north=cis(psi) * d,
+        deviation=cis(psi) * d,
         velocity_term=vel,
         free_term=free,
         acceleration_term=d - vel - free,

@@ -33,10 +33,11 @@ from jaxtyping import Array, Complex, Float
 from .._custom_types import Scalar, ScalarLike, Vector3
 from .._validate import is_concrete
 from .._x64 import ensure_x64
-from ..carrier._base import AbstractMotion
+from ..carrier import AbstractMotion, local_axes
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._fast_gyro import FastGyro
+from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
 
 
 class NonlinearResults(dfx.RESULTS):  # pyright: ignore
@@ -208,24 +209,6 @@ class NonlinearSolution(eqx.Module):
         return jnp.arctan2(s, c)
 
 
-def _local_axes(motion: AbstractMotion, t):
-    _, _, n = _frame(motion, t)
-    # Inertial z is the polar axis (see _motion.py): east = z x n, normalised.
-    z = jnp.array([0.0, 0.0, 1.0])
-    east = jnp.cross(z, n)
-    east = east / jnp.linalg.norm(east)
-    return n, east, jnp.cross(n, east)
-
-
-def default_initial_state(design: GyroPendulum, motion: AbstractMotion, t0):
-    """On the local vertical, following it: $e_0 = n(t_0)$,
-    $\\dot e_0 = \\dot n(t_0) = (v - (v \\cdot n) n)/|R|$. For the tuned body
-    pendulum this is the exact solution $e = n$."""
-    _, r, n = _frame(motion, t0)
-    v = motion.velocity(t0)
-    return n, (v - jnp.dot(v, n) * n) / r
-
-
 def _raise_or_mark(result, throw, token):
     if not throw:
         return token
@@ -275,9 +258,11 @@ def simulate_nonlinear(
     - `throw`: raise on failure (default). With `False` the failure is
         reported in `result` (for batches under `vmap`).
     - `e0`, `edot0`: initial axis and its rate [1/s] (inertial axes). Default:
-        on the local vertical with the rate of the vertical,
-        $e_0 = n$, $\\dot e_0 = \\dot n$ (`default_initial_state`). `e0` is
-        normalised; the radial part of `edot0` is removed.
+        the quasi-steady state (`nonlinear_quasi_steady_state`), the same start
+        as the linear simulators' default: no free nutation or precession, the
+        axis deviated by the velocity term of (24). Where only one of them is
+        given, the other is that of the vertical (`vertical_initial_state`).
+        `e0` is normalised; the radial part of `edot0` is removed.
     - `max_deviation`: bound on $|e - n|$ [rad-like chord] beyond which the
         run stops with `deviation_bound_exceeded`. Default 1.
 
@@ -309,9 +294,9 @@ def simulate_nonlinear(
         raise ValueError(NonlinearResults[NonlinearResults.unstable_design])
 
     if e0 is None and edot0 is None:
-        e0_, edot0_ = default_initial_state(design, motion, t0)
+        e0_, edot0_ = nonlinear_quasi_steady_state(design, motion, t0)
     else:
-        n0, ndot0 = default_initial_state(design, motion, t0)
+        n0, ndot0 = vertical_initial_state(design, motion, t0)
         e0_ = n0 if e0 is None else jnp.asarray(e0, dtype=float)
         e0_ = e0_ / jnp.linalg.norm(e0_)
         edot0_ = ndot0 if edot0 is None else jnp.asarray(edot0, dtype=float)
@@ -355,7 +340,7 @@ def simulate_nonlinear(
     else:
         edot = sol.ys[1]
         H = H0 * e + A * jnp.cross(e, edot)
-    n, east, north = jax.vmap(lambda t: _local_axes(motion, t))(ts)
+    n, east, north = jax.vmap(lambda t: local_axes(motion, t))(ts)
     d = e - n
     deviation = jax.lax.complex(jnp.sum(d * east, -1), jnp.sum(d * north, -1))
 
@@ -397,7 +382,6 @@ __all__ = [
     "NonlinearResults",
     "NonlinearSolution",
     "SphereField",
-    "default_initial_state",
     "forcing",
     "forcing_from",
     "kinematics",

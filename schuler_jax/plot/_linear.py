@@ -10,10 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..carrier._earth import Earth
-from ..gyro._closed_forms import modes
-from ..gyro._design import GyroPendulum
-from ..gyro._linear import transfer_function
+from ..carrier import Earth
+from ..gyro import GyroPendulum, modes, transfer_function
 
 # Conversion factors from rad, with the axis label of each unit.
 _UNITS = {

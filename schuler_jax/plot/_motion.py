@@ -4,8 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..carrier._base import AbstractMotion
-from ..carrier._spectrum import AbstractSpectrum
+from ..carrier import AbstractMotion, AbstractSpectrum
 
 # Module level, so repeated plots of the same kind of motion compile once.
 _horizontal_many = jax.jit(jax.vmap(lambda m, t: m.horizontal(t), (None, 0)))
