@@ -61,11 +61,11 @@ class AbstractPerturbation(eqx.Module):
 
 
 class Roll(AbstractPerturbation):
-    """Roll of the carrier about its forward axis, seen at a lever arm.
+    r"""Roll of the carrier about its forward axis, seen at a lever arm.
 
-    $\theta(t) = \\sum_k \theta_k \\sin(2\\pi t/T_k + \\phi_k)$ (multi-sine with
+    $\theta(t) = \sum_k \theta_k \sin(2\pi t/T_k + \phi_k)$ (multi-sine with
     arrays); A at body position `lever` from the roll centre moves by
-    $R_x(\theta)\\,l - l$ (exact rotation, not linearised).
+    $R_x(\theta)\,l - l$ (exact rotation, not linearised).
 
     **Arguments:**
 
@@ -116,8 +116,8 @@ class Pitch(Roll):
 
 
 class Heave(AbstractPerturbation):
-    """Vertical oscillation of A: $h(t) = \\sum_k h_k\\sin(2\\pi t/T_k + \\phi_k)$
-    along the radial (|R| varies, so the model sees $\\dot v \\cdot n \ne 0$).
+    r"""Vertical oscillation of A: $h(t) = \sum_k h_k\sin(2\pi t/T_k + \phi_k)$
+    along the radial (|R| varies, so the model sees $\dot v \cdot n \ne 0$).
 
     **Arguments:** `amplitude` [m] >= 0, `period` [s] > 0, `phase` [rad]
     (scalars or equal-length arrays).
@@ -199,7 +199,7 @@ class GeographicDisturbance(AbstractPerturbation):
 
 
 class Composite(AbstractMotion):
-    """A carrier with short-period motions of A superposed: roll, pitch, heave,
+    r"""A carrier with short-period motions of A superposed: roll, pitch, heave,
     vibration, realised disturbances.
 
     The offsets are summed; the horizontal part is carried onto the sphere
@@ -208,9 +208,9 @@ class Composite(AbstractMotion):
     the carrier's. Velocity and acceleration are exact derivatives.
 
     `psi` is the carrier's plus a closed-form first-order correction for the
-    longitude offset, $-[\\delta\\lambda\\sin\varphi]_0^t$; what it leaves is
-    bounded by $\\Omega |\\delta|/R$ times the offset's period (~1e-11 rad for a
-    10 m lever arm and 10 s roll) plus $O(|\\delta|^2/R^2)$.
+    longitude offset, $-[\delta\lambda\sin\varphi]_0^t$; what it leaves is
+    bounded by $\Omega |\delta|/R$ times the offset's period (~1e-11 rad for a
+    10 m lever arm and 10 s roll) plus $O(|\delta|^2/R^2)$.
 
     **Arguments:**
 

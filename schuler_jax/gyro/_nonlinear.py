@@ -84,9 +84,9 @@ def forcing_from(design: GyroPendulum, earth, kin, e: Vector3) -> Vector3:
 def forcing(
     design: GyroPendulum, motion: AbstractMotion, t: ScalarLike, e: Vector3
 ) -> Vector3:
-    """The applied force term of Magnus (1966), eq. (8) [kg m^2/s^2 = N m]:
-    $F = m z_M \\dot v + [m g z_M - (3g/R)(C - A)(e \\cdot n)] n$,
-    with gravity at the actual radius, $g = \\mu/|R|^2$, $3g/R = 3\\mu/|R|^3$
+    r"""The applied force term of Magnus (1966), eq. (8) [kg m^2/s^2 = N m]:
+    $F = m z_M \dot v + [m g z_M - (3g/R)(C - A)(e \cdot n)] n$,
+    with gravity at the actual radius, $g = \mu/|R|^2$, $3g/R = 3\mu/|R|^3$
     (heave). The torque about A is $e \times F$: the acceleration of A,
     homogeneous gravity, and the gravity gradient (eqs. 1-7).
 
