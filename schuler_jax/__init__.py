@@ -22,6 +22,7 @@ from .carrier import (
     AbstractEarthFixedMotion as AbstractEarthFixedMotion,
     AbstractMotion as AbstractMotion,
     AbstractPerturbation as AbstractPerturbation,
+    AbstractRotation as AbstractRotation,
     AbstractSpectrum as AbstractSpectrum,
     AtRest as AtRest,
     Composite as Composite,
@@ -89,6 +90,7 @@ from .freefall import (
     solve_freefall as solve_freefall,
 )
 from .gyro import (
+    AbstractSplitField as AbstractSplitField,
     ClosedFormSolution as ClosedFormSolution,
     FastGyro as FastGyro,
     GyroField as GyroField,

@@ -33,6 +33,7 @@ from ._earth import (
 )
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
+    AbstractRotation as AbstractRotation,
     Composite as Composite,
     DisturbedRest as DisturbedRest,
     GeographicDisturbance as GeographicDisturbance,

@@ -60,7 +60,37 @@ class AbstractPerturbation(eqx.Module):
         """Displacement of A [m] in the perturbation's `frame`."""
 
 
-class Roll(AbstractPerturbation):
+class AbstractRotation(AbstractPerturbation):
+    r"""A multi-sine rotation of the carrier about one of its body axes, seen at
+    a lever arm: the shared fields and validation of `Roll` and `Pitch`, whose
+    `offset` says about which axis it turns.
+
+    $\theta(t) = \sum_k \theta_k \sin(2\pi t/T_k + \phi_k)$ [deg] (multi-sine
+    with arrays).
+    """
+
+    amplitude: eqx.AbstractVar[Array]
+    period: eqx.AbstractVar[Array]
+    phase: eqx.AbstractVar[Array]
+    lever: eqx.AbstractVar[Vector3]
+
+    def angle(self, t: ScalarLike) -> Scalar:
+        """Rotation angle [rad] (right-handed about the body axis)."""
+        return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
+
+
+def _rotation_fields(amplitude, period, phase, lever):
+    amplitude, period, phase = _multisine_arrays(
+        amplitude, period, phase, "amplitude", "deg"
+    )
+    lever = as_float("lever", lever)
+    if lever.shape != (3,):
+        raise ValueError(f"`lever` must have shape (3,), got {lever.shape}.")
+    lever = check("lever", lever, jnp.all(jnp.isfinite(lever)), "real [m]")
+    return amplitude, period, phase, lever
+
+
+class Roll(AbstractRotation):
     r"""Roll of the carrier about its forward axis, seen at a lever arm.
 
     $\theta(t) = \sum_k \theta_k \sin(2\pi t/T_k + \phi_k)$ (multi-sine with
@@ -81,32 +111,32 @@ class Roll(AbstractPerturbation):
     lever: Vector3
 
     def __init__(self, amplitude, period, phase=0.0, lever=(0.0, 0.0, 10.0)):
-        self.amplitude, self.period, self.phase = _multisine_arrays(
-            amplitude, period, phase, "amplitude", "deg"
+        self.amplitude, self.period, self.phase, self.lever = _rotation_fields(
+            amplitude, period, phase, lever
         )
-        lever = as_float("lever", lever)
-        if lever.shape != (3,):
-            raise ValueError(f"`lever` must have shape (3,), got {lever.shape}.")
-        self.lever = check("lever", lever, jnp.all(jnp.isfinite(lever)), "real [m]")
-
-    def angle(self, t: ScalarLike) -> Scalar:
-        """Roll angle [rad], positive to port-up (right-handed about forward)."""
-        return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
 
     def offset(self, t):
+        # Positive roll: port up (right-handed about forward).
         th = self.angle(t)
         c, s = jnp.cos(th), jnp.sin(th)
         f, left, u = self.lever[0], self.lever[1], self.lever[2]
         return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
 
 
-class Pitch(Roll):
+class Pitch(AbstractRotation):
     """Pitch of the carrier about its left (athwartship) axis, seen at a lever
     arm: as `Roll`, rotating about the left axis (positive: bow down,
     right-handed). Arguments as `Roll`; `lever` default 20 m forward."""
 
+    amplitude: Array
+    period: Array
+    phase: Array
+    lever: Vector3
+
     def __init__(self, amplitude, period, phase=0.0, lever=(20.0, 0.0, 0.0)):
-        super().__init__(amplitude, period, phase, lever)
+        self.amplitude, self.period, self.phase, self.lever = _rotation_fields(
+            amplitude, period, phase, lever
+        )
 
     def offset(self, t):
         th = self.angle(t)

@@ -53,6 +53,9 @@ class RecordedTrack(AbstractMotion):
 
     times: Array
     samples: Array
+    # Second derivatives of the spline at the knots, solved once here (not in
+    # every evaluation inside an ODE's right-hand side).
+    curvatures: Array
     earth: Earth
 
     def __init__(self, times, lat, lon, height=None, earth: Earth | None = None):
@@ -79,11 +82,11 @@ class RecordedTrack(AbstractMotion):
         height = check("height", height, jnp.all(jnp.isfinite(height)), "real [m]")
         lon = jnp.unwrap(lon, period=360.0)
         self.samples = jnp.stack([jnp.deg2rad(lat), jnp.deg2rad(lon), height], axis=1)
+        self.curvatures = _natural_spline_m(self.times, self.samples)
         self.earth = default_earth(earth)
 
     def _fixed(self, t):
-        m = _natural_spline_m(self.times, self.samples)
-        return _spline_eval(self.times, self.samples, m, t)
+        return _spline_eval(self.times, self.samples, self.curvatures, t)
 
     def position(self, t: ScalarLike) -> Vector3:
         t = jnp.asarray(t, dtype=float)

@@ -26,6 +26,7 @@ from ._design import (
     GyroPendulum as GyroPendulum,
 )
 from ._fast_gyro import (
+    AbstractSplitField as AbstractSplitField,
     FastGyro as FastGyro,
 )
 from ._initial import (

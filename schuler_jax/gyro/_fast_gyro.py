@@ -38,6 +38,7 @@ column $\\sum_k \\varphi_k(Z) w_k$ on top. Here $n = 7$ (state and time), so
 each exponential costs about as much as two right-hand-side evaluations.
 """
 
+import abc
 import functools
 from collections.abc import Callable
 from typing import ClassVar
@@ -52,6 +53,9 @@ from diffrax import (
     AbstractTerm,
     ODETerm,
 )
+
+# diffrax wraps terms in `WrapTerm` to integrate backwards in time and has no
+# public name for it: the one private import of diffrax, here only.
 from diffrax._term import WrapTerm
 from jax.flatten_util import ravel_pytree
 from jaxtyping import Array, Float
@@ -120,6 +124,26 @@ def phi1_columns(
     return expm(M)[:n, n:]
 
 
+class AbstractSplitField(eqx.Module):
+    r"""A vector field that splits as
+    $f(t, y) = \mathrm{rate}(y, \mathrm{kinematics}(t))$: the interface through
+    which `FastGyro` evaluates the carrier's kinematics once per step, batched
+    over its stage times, with their exact time derivative. `GyroField` (eq. 8)
+    and the linear model's field (eq. 17) implement it."""
+
+    @abc.abstractmethod
+    def kinematics(self, t):
+        """The time-only part of the field, packed as one array."""
+
+    @abc.abstractmethod
+    def rate(self, y, kin):
+        """The right-hand side from the state `y` and packed `kinematics`."""
+
+    def __call__(self, t, y, args):
+        del args
+        return self.rate(y, self.kinematics(t))
+
+
 def _split_field(terms):
     r"""`(kinematics, rate, direction)` if the term is an ODE whose vector field
     splits as $f(t, y) = \mathrm{rate}(y, \mathrm{kinematics}(t))$ (as
@@ -132,7 +156,7 @@ def _split_field(terms):
     if not isinstance(terms, ODETerm):
         return None
     vf = terms.vector_field
-    if not (hasattr(vf, "kinematics") and hasattr(vf, "rate")):
+    if not isinstance(vf, AbstractSplitField):
         return None
     return vf.kinematics, vf.rate, direction
 

@@ -28,6 +28,7 @@ from .._x64 import ensure_x64
 from ..carrier import AbstractMotion, Earth
 from ._closed_forms import modes, stiffness
 from ._design import GyroPendulum
+from ._fast_gyro import AbstractSplitField
 from ._initial import quasi_steady_state, velocity_term
 
 # Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
@@ -265,7 +266,7 @@ def _default_dt0(md):
     return 0.05 / jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
 
 
-class _Field(eqx.Module):
+class _Field(AbstractSplitField):
     """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi).
 
     Split as $f(t, y) = \\mathrm{rate}(y, \\mathrm{kinematics}(t))$, the
@@ -306,9 +307,6 @@ class _Field(eqx.Module):
         # A d'' = f + i H0 d' - k d, eq. (17).
         dddot = (f + 1j * as_complex(H0) * ddot - as_complex(k) * dd) / as_complex(A)
         return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
-
-    def __call__(self, t, y, args):
-        return self.rate(y, self.kinematics(t))
 
 
 def simulate_linear(

@@ -36,7 +36,7 @@ from .._x64 import ensure_x64
 from ..carrier import AbstractMotion, local_axes
 from ._closed_forms import modes
 from ._design import GyroPendulum
-from ._fast_gyro import FastGyro
+from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
 
 
@@ -127,7 +127,7 @@ class SphereField(eqx.Module):
         return (edot, eddot)
 
 
-class GyroField(eqx.Module):
+class GyroField(AbstractSplitField):
     """Eq. (8) of Magnus (1966) in angular-momentum form, state $(e, H)$ with
     $H = H_0 e + A (e \\times \\dot e)$ (angular momentum about A):
     $\\dot e = (H \\times e)/A$, $\\dot H = e \\times F(e, t)$.
@@ -141,10 +141,6 @@ class GyroField(eqx.Module):
 
     design: GyroPendulum
     motion: AbstractMotion
-
-    def __call__(self, t, y, args):
-        del args
-        return self.rate(y, self.kinematics(t))
 
     def kinematics(self, t) -> Float[Array, " 7"]:
         """The time-only part, `kinematics(motion, t)`; `FastGyro` evaluates it
