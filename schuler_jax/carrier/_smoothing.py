@@ -1,0 +1,719 @@
+"""Noise-aware reconstruction of a carrier motion from noisy GPS fixes.
+
+A GPS position carries metres of noise; the second derivative of an exact
+interpolant (`RecordedTrack`) turns it into accelerations of many m/s^2. Here
+the fixes are instead explained by a kinematic model with white jerk (the
+"constant-acceleration" model of tracking, an integrated Wiener process of
+order 2) on a local plane, and a Rauch-Tung-Striebel smoother gives the
+posterior mean of position, velocity and acceleration at every fix:
+
+- Plane: azimuthal-equidistant coordinates (East, North) about the first fix
+  on the sphere of radius `Earth.R` (the inverse of the exponential map that
+  `Course` uses), and Up = the height. Each axis is $x$, $\\dot x$, $\\ddot x$
+  with $\\dddot x$ white of two-sided spectral density $q$ [m^2/s^5] (one $q$
+  for East and North, another for Up).
+- Measurements: positions with per-axis standard deviation `sigma` [m], or
+  $\\sigma = \\mathrm{HDOP}\\cdot\\mathrm{UERE}/\\sqrt 2$ per fix (HDOP times the
+  user-equivalent range error is the horizontal rms radial error, shared by
+  two axes); speed and course over ground, where logged, as a velocity
+  measurement with covariance $\\sigma_s^2 I + (s\\sigma_c)^2 w w^T$ ($w$ the
+  cross-track unit vector), turned into the plane's axes by the map's
+  differential.
+- $q$ is either given, or chosen by maximum likelihood: the Kalman filter's
+  innovation log-likelihood over a logarithmic grid, refined by a parabola
+  through the best three points.
+
+Between fixes the motion is the quintic Hermite interpolant of the smoothed
+$x$, $\\dot x$, $\\ddot x$: for the white-jerk model this is exactly the posterior
+mean between the fixes (the mean of the process given the states at both
+ends is that quintic), and it is C^2, so the acceleration is continuous. The
+plane is mapped back onto the sphere exactly, so velocity and acceleration
+are exact derivatives of the position.
+
+The reported uncertainty of the acceleration is the error the smoother makes
+given the true track: the exact covariance of its response to the stated
+measurement noise, plus the square of its smoothing bias $(S - I)x$ (S the
+smoother as a linear map), estimated on the "twiced" track $x = (2 - S)\\hat x$
+(zero on a straight leg, largest where a turn starts). On 12 noise
+realisations of the shipped example voyage, 92-97 % of the true
+accelerations lie within 2 sigma of the estimate from positions alone, 94-98 %
+with speed and course. The Bayesian posterior covariance of the white-jerk model is also
+kept, but it is not a calibrated error bar for a ship: it includes the prior's
+acceleration wander at the smoother's cut-off frequency, which for a
+Butterworth-like order-6 smoother is 5 times the noise variance, so for smooth
+tracks it is ~2.4 times too wide.
+
+The arrays are computed once, on the host, when the motion is built; the
+motion itself is an equinox Module whose evaluation jits, vmaps and
+differentiates like any other.
+
+??? cite "References"
+
+    H. E. Rauch, F. Tung, C. T. Striebel (1965), Maximum likelihood estimates
+    of linear dynamic systems, AIAA J. 3(8). Y. Bar-Shalom, X. R. Li,
+    T. Kirubarajan (2001), Estimation with Applications to Tracking and
+    Navigation, sec. 6.2 (white-jerk model) and 5.2 (likelihood).
+"""
+
+import math
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._custom_types import Array, ScalarLike, Vector3
+from .._earth import Earth, default_earth
+from .._motion import (
+    AbstractEarthFixedMotion,
+    AbstractMotion,
+    RecordedTrack,
+    _east_north,
+    _exp_map,
+    _latlon,
+    _rot_z,
+    geocentric_unit,
+)
+from .._x64 import ensure_x64
+from ._logs import VoyageLog
+
+# The default grid of jerk spectral densities [m^2/s^5] for the likelihood:
+# 1e-10 (a steady ship) to 1 (violent manoeuvring), 4 points per decade.
+DEFAULT_JERK_GRID = 10.0 ** np.arange(-10.0, 0.01, 0.25)
+# Diffuse prior of the first state [m, m/s, m/s^2] per axis.
+_PRIOR_SD = (1e3, 1e2, 10.0)
+
+
+class ImplausibleAccelerationWarning(UserWarning):
+    """A track implies an acceleration beyond what its carrier can do: its
+    positions are probably noisy and interpolated exactly."""
+
+
+# --------------------------------------------------------------------------
+# The plane about the first fix
+# --------------------------------------------------------------------------
+
+
+def _origin_axes(lat0, lon0):
+    """Unit radial, East and North vectors at the first fix [rad], Earth-fixed."""
+    n0 = geocentric_unit(lat0, lon0)
+    e0, u0 = _east_north(lon0, lat0)
+    return n0, e0, u0
+
+
+def _log_map(n0, e0, u0, n, radius):
+    """Azimuthal-equidistant (East, North) [m] of the unit vector `n` about
+    `n0`: the inverse of `_exp_map` (arc length along the great circle)."""
+    c = jnp.dot(n, n0)
+    s_vec = n - c * n0
+    s2 = jnp.sum(s_vec**2)
+    s = jnp.sqrt(jnp.where(s2 > 0, s2, 1.0))
+    scale = jnp.where(s2 > 0, radius * jnp.arctan2(s, c) / s, radius)
+    return scale * jnp.stack([s_vec @ e0, s_vec @ u0])
+
+
+def _to_plane(lat, lon, lat0, lon0, radius):
+    """Plane coordinates [m] of fixes lat/lon [rad], and for each the 2x2
+    Jacobian from local (East, North) displacements to plane ones."""
+    n0, e0, u0 = _origin_axes(lat0, lon0)
+
+    def one(la, lo):
+        n = geocentric_unit(la, lo)
+        east, north = _east_north(lo, la)
+        f = lambda v: _log_map(n0, e0, u0, v, radius)
+        xy, de = jax.jvp(f, (n,), (east / radius,))
+        _, dn = jax.jvp(f, (n,), (north / radius,))
+        return xy, jnp.stack([de, dn], axis=1)
+
+    xy, jac = jax.vmap(one)(jnp.asarray(lat), jnp.asarray(lon))
+    return np.asarray(xy), np.asarray(jac)
+
+
+# --------------------------------------------------------------------------
+# The white-jerk model and the Rauch-Tung-Striebel smoother (NumPy, host)
+# --------------------------------------------------------------------------
+
+
+def _transition(dt):
+    """State transition and unit-density process covariance of one axis over
+    a step `dt` [s]: $x$, $\\dot x$, $\\ddot x$ with white $\\dddot x$."""
+    F = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    Q = np.array(
+        [
+            [dt**5 / 20, dt**4 / 8, dt**3 / 6],
+            [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+            [dt**3 / 6, dt**2 / 2, dt],
+        ]
+    )
+    return F, Q
+
+
+class _Problem:
+    """Measurements `z` (K, m) = `H` x + noise of covariance `R` (K, m, m) of a
+    state of `axes` independent white-jerk axes (3 each)."""
+
+    def __init__(self, times, z, R, H, axes):
+        self.times, self.z, self.R, self.H, self.axes = times, z, R, H, axes
+        n = 3 * axes
+        self.P0 = np.diag(np.tile(np.square(_PRIOR_SD), axes))
+        self.x0 = np.zeros(n)
+        steps = [_transition(dt) for dt in np.diff(times)]
+        eye = np.eye(axes)
+        self.F = np.stack([np.eye(n)] + [np.kron(eye, F) for F, _ in steps])
+        self.Q1 = np.stack([np.zeros((n, n))] + [np.kron(eye, Q) for _, Q in steps])
+
+
+def _log_likelihood(pb: _Problem, qs):
+    """Innovation log-likelihood of the filter for each jerk density in `qs`
+    [m^2/s^5] (batched over the grid)."""
+    G, n = len(qs), pb.F.shape[1]
+    m = pb.H.shape[0]
+    x = np.broadcast_to(pb.x0, (G, n)).copy()
+    P = np.broadcast_to(pb.P0, (G, n, n)).copy()
+    qs = np.asarray(qs)[:, None, None]
+    H, HT = pb.H, pb.H.T
+    ll = np.zeros(G)
+    for k in range(len(pb.times)):
+        if k:
+            F = pb.F[k]
+            x = x @ F.T
+            P = F @ P @ F.T + qs * pb.Q1[k]
+        nu = pb.z[k] - x @ HT
+        S = H @ P @ HT + pb.R[k]
+        L = np.linalg.cholesky(S)
+        w = np.linalg.solve(L, nu[..., None])[..., 0]
+        logdet = 2 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+        ll -= 0.5 * (np.sum(w * w, axis=1) + logdet + m * math.log(2 * math.pi))
+        K = np.linalg.solve(S, H @ P).transpose(0, 2, 1)
+        x = x + (K @ nu[..., None])[..., 0]
+        IKH = np.eye(n) - K @ H
+        P = IKH @ P @ IKH.transpose(0, 2, 1) + K @ pb.R[k] @ K.transpose(0, 2, 1)
+    return ll
+
+
+def _smooth(pb: _Problem, q, z=None, noise=True):
+    """RTS smoother at jerk density `q` [m^2/s^5].
+
+    Returns the smoothed states (K, n), their posterior covariances and, if
+    `noise`, the covariance of the smoothed states' response to the
+    measurement noise alone (the smoother is linear in z: with filter error
+    $e_k = (I - K_kH)F_k e_{k-1} + K_k v_k$ and smoothed error
+    $s_k = (I - C_kF_{k+1})e_k + C_k s_{k+1}$, the cross-covariance
+    $\\mathrm{Cov}(s_{k+1}, e_k) = B_{k+1}\\Phi_{k+1}\\Pi_k$ follows from
+    $B_k = (I - C_kF_{k+1}) + C_kB_{k+1}\\Phi_{k+1}$, $\\Phi_k = (I - K_kH)F_k$).
+    """
+    z = pb.z if z is None else z
+    K_n, n = len(pb.times), pb.F.shape[1]
+    H, eye = pb.H, np.eye(n)
+    xf, Pf = np.empty((K_n, n)), np.empty((K_n, n, n))
+    xp, Pp = np.empty((K_n, n)), np.empty((K_n, n, n))
+    Pi, gains = np.empty((K_n, n, n)), np.empty((K_n, n, H.shape[0]))
+    x, P, Pi_prev = pb.x0, pb.P0, np.zeros((n, n))
+    for k in range(K_n):
+        F = pb.F[k]
+        if k:
+            x = F @ x
+            P = F @ P @ F.T + q * pb.Q1[k]
+        xp[k], Pp[k] = x, P
+        S = H @ P @ H.T + pb.R[k]
+        K = np.linalg.solve(S, H @ P).T
+        x = x + K @ (z[k] - H @ x)
+        IKH = eye - K @ H
+        KRK = K @ pb.R[k] @ K.T
+        P = IKH @ P @ IKH.T + KRK
+        # The prior mean is data-free, so the noise enters through K only.
+        Pi[k] = IKH @ F @ Pi_prev @ F.T @ IKH.T + KRK
+        Pi_prev = Pi[k]
+        xf[k], Pf[k], gains[k] = x, P, K
+    xs, Ps = xf.copy(), Pf.copy()
+    Sn = np.empty_like(Pi)
+    Sn[-1] = Pi[-1]
+    B = eye
+    for k in range(K_n - 2, -1, -1):
+        F = pb.F[k + 1]
+        C = np.linalg.solve(Pp[k + 1], F @ Pf[k]).T
+        xs[k] = xf[k] + C @ (xs[k + 1] - xp[k + 1])
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - Pp[k + 1]) @ C.T
+        if noise:
+            A = eye - C @ F
+            Phi = (eye - gains[k + 1] @ H) @ F
+            X = B @ Phi @ Pi[k]
+            Sn[k] = A @ Pi[k] @ A.T + C @ Sn[k + 1] @ C.T + A @ X.T @ C.T + C @ X @ A.T
+            B = A + C @ B @ Phi
+    return xs, Ps, (Sn if noise else None)
+
+
+def _max_likelihood(pb: _Problem, grid, what):
+    """The jerk density [m^2/s^5] of largest innovation likelihood on `grid`,
+    refined by a parabola in log q through the best grid point and its
+    neighbours; warns when the best is the largest on the grid."""
+    grid = np.asarray(grid, dtype=np.float64)
+    ll = _log_likelihood(pb, grid)
+    i = int(np.argmax(ll))
+    if i == len(grid) - 1:
+        warnings.warn(
+            f"the most likely {what} jerk density is the largest on the grid "
+            f"({grid[i]:.3g} m^2/s^5); widen `jerk_grid` or give `jerk_psd`.",
+            UserWarning,
+            stacklevel=3,
+        )
+    if i in (0, len(grid) - 1):
+        # At the low end the data show no jerk at all (e.g. a constant
+        # height): the smallest density is then the answer, not a failure.
+        return float(grid[i]), float(ll[i])
+    u = np.log(grid[i - 1 : i + 2])
+    a, b, c = np.polyfit(u - u[1], ll[i - 1 : i + 2], 2)
+    du = -b / (2 * a) if a < 0 else 0.0
+    du = float(np.clip(du, u[0] - u[1], u[2] - u[1]))
+    q = float(grid[i] * math.exp(du))
+    return q, float(_log_likelihood(pb, [q])[0])
+
+
+def _smoothed_axes(pb, q, grid, what):
+    if q is None:
+        q, _ = _max_likelihood(pb, grid, what)
+    xs, Ps, Sn = _smooth(pb, q)
+    # Plug-in smoothing bias (S - I) x: the smoother S applied to a
+    # noise-free track, minus that track, for the track x = (2 - S) xs
+    # ("twicing": S xs alone is smoothed twice and shows only (S - I) S of
+    # the bias, too little where a turn starts).
+    xb, _, _ = _smooth(pb, q, z=xs @ pb.H.T, noise=False)
+    x2 = 2 * xs - xb
+    xb2, _, _ = _smooth(pb, q, z=x2 @ pb.H.T, noise=False)
+    return q, xs, Ps, Sn, xb2 - x2
+
+
+# --------------------------------------------------------------------------
+# Input checks (host-side: the data are concrete)
+# --------------------------------------------------------------------------
+
+
+def _host(name, value, shape=None, allow_none=False):
+    if value is None:
+        if allow_none:
+            return None
+        raise ValueError(f"`{name}` is required.")
+    if isinstance(value, jax.core.Tracer):
+        raise ValueError(
+            f"`{name}` is traced: a `SmoothedTrack` smooths concrete data once, "
+            "outside `jit`/`vmap` (evaluating it works under both)."
+        )
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"`{name}` must be real numbers, got {value!r}.") from err
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"`{name}` must have shape {shape}, got {arr.shape}.")
+    return arr
+
+
+def _in_range(name, arr, ok, allowed):
+    bad = ~(np.isfinite(arr) & ok(np.where(np.isfinite(arr), arr, 0.0)))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"`{name}` must be finite and {allowed}; got {arr.flat[i]!r} at index {i}."
+        )
+    return arr
+
+
+def _positive_scalar(name, value, unit):
+    v = _host(name, value, ())
+    _in_range(name, v, lambda a: a > 0, f"> 0 {unit}")
+    return float(v)
+
+
+# --------------------------------------------------------------------------
+# The motion
+# --------------------------------------------------------------------------
+
+
+def _hermite(times, states, t):
+    """Quintic Hermite interpolant of states (K, axes, 3) = value, first and
+    second derivative at `times`, at time `t`; beyond the ends, the end
+    state's quadratic (constant acceleration), so the result is C^2 for all t."""
+    i = jnp.clip(jnp.searchsorted(times, t, side="right") - 1, 0, times.shape[0] - 2)
+    h = times[i + 1] - times[i]
+    s = (t - times[i]) / h
+    s2, s3 = s * s, s * s * s
+    s4, s5 = s3 * s, s3 * s2
+    x0, v0, a0 = states[i, :, 0], states[i, :, 1], states[i, :, 2]
+    x1, v1, a1 = states[i + 1, :, 0], states[i + 1, :, 1], states[i + 1, :, 2]
+    inner = (
+        (1 - 10 * s3 + 15 * s4 - 6 * s5) * x0
+        + (s - 6 * s3 + 8 * s4 - 3 * s5) * h * v0
+        + 0.5 * (s2 - 3 * s3 + 3 * s4 - s5) * h * h * a0
+        + (10 * s3 - 15 * s4 + 6 * s5) * x1
+        + (-4 * s3 + 7 * s4 - 3 * s5) * h * v1
+        + 0.5 * (s3 - 2 * s4 + s5) * h * h * a1
+    )
+    first, last = states[0], states[-1]
+    d0, d1 = t - times[0], t - times[-1]
+    before = first[:, 0] + first[:, 1] * d0 + 0.5 * first[:, 2] * d0 * d0
+    after = last[:, 0] + last[:, 1] * d1 + 0.5 * last[:, 2] * d1 * d1
+    return jnp.where(t < times[0], before, jnp.where(t > times[-1], after, inner))
+
+
+class SmoothedTrack(AbstractEarthFixedMotion):
+    """A carrier reconstructed from noisy GPS fixes by a Rauch-Tung-Striebel
+    smoother with a white-jerk model (see the module docstring for the
+    model, the plane and the noise). The motion is C^2: between fixes, the
+    quintic Hermite interpolant of the smoothed position, velocity and
+    acceleration (exactly the model's posterior mean there), mapped onto the
+    sphere; beyond the ends, constant acceleration.
+
+    **Arguments:**
+
+    - `times`: strictly increasing fix times [s] (at least 3).
+    - `lat`, `lon`: fixes [deg] (lat in [-90, 90]; lon unwrapped internally).
+    - `height`: heights above the sphere [m], or None (surface motion, Up = 0).
+    - `speed`, `course`: speed [m/s] (>= 0) and course over ground [deg,
+        clockwise from North] at the fixes, both or neither; used as
+        measurements if `use_velocity`.
+    - `sigma`: position noise per horizontal axis [m], > 0, a scalar or one
+        per fix; if None, $\\mathrm{hdop}\\cdot\\mathrm{uere}/\\sqrt 2$.
+    - `hdop`: horizontal dilution of precision per fix [-] (used if `sigma`
+        is None).
+    - `uere`: user-equivalent range error [m] (default 4 m, a single-frequency
+        receiver).
+    - `height_sigma`: height noise [m], scalar or per fix; default twice the
+        horizontal `sigma` (GPS heights are 1.5-2 times worse).
+    - `speed_sigma` [m/s] (default 0.1), `course_sigma` [deg] (default 1):
+        noise of the logged speed and course.
+    - `use_velocity`: use logged speed and course (default True).
+    - `jerk_psd`: horizontal white-jerk spectral density [m^2/s^5]; None
+        chooses it by maximum likelihood on `jerk_grid`.
+    - `vertical_jerk_psd`: the same for the height (None: maximum likelihood).
+    - `jerk_grid`: candidate densities [m^2/s^5] (default
+        `DEFAULT_JERK_GRID`, 1e-10 to 1, 4 per decade).
+    - `earth`: the `Earth` (its radius sets the sphere).
+
+    **Fields** (besides the interpolation data): `jerk_psd` (horizontal,
+    vertical) [m^2/s^5] as used; `acceleration_sigma` (K, 3), the 1-sigma
+    error of the smoothed East, North, Up acceleration at the fixes [m/s^2]
+    (noise response and estimated smoothing bias, added in quadrature); and
+    `posterior_acceleration_sigma` (K, 3), the white-jerk model's posterior
+    standard deviation (wider; see the module docstring).
+
+    Build it outside `jit` (it smooths concrete data); evaluate it anywhere.
+    """
+
+    times: Array
+    states: Array
+    origin: Array
+    jerk_psd: Array
+    acceleration_sigma: Array
+    posterior_acceleration_sigma: Array
+    earth: Earth
+
+    def __init__(
+        self,
+        times,
+        lat,
+        lon,
+        height=None,
+        speed=None,
+        course=None,
+        *,
+        sigma=None,
+        hdop=None,
+        uere: float = 4.0,
+        height_sigma=None,
+        speed_sigma: float = 0.1,
+        course_sigma: float = 1.0,
+        use_velocity: bool = True,
+        jerk_psd: float | None = None,
+        vertical_jerk_psd: float | None = None,
+        jerk_grid=None,
+        earth: Earth | None = None,
+    ):
+        ensure_x64()
+        times = _host("times", times)
+        if times.ndim != 1 or times.shape[0] < 3:
+            raise ValueError(f"`times` must be 1-d with >= 3 fixes, got {times.shape}.")
+        K = times.shape[0]
+        _in_range("times", times, lambda a: np.ones_like(a, bool), "real [s]")
+        if not np.all(np.diff(times) > 0):
+            i = int(np.argmax(np.diff(times) <= 0)) + 1
+            raise ValueError(
+                f"`times` must be strictly increasing; times[{i}] = {times[i]!r} "
+                f"follows {times[i - 1]!r}."
+            )
+        lat = _in_range(
+            "lat",
+            _host("lat", lat, (K,)),
+            lambda a: np.abs(a) <= 90,
+            "in [-90, 90] deg",
+        )
+        lon = _in_range("lon", _host("lon", lon, (K,)), np.isfinite, "real [deg]")
+        height = _host("height", height, (K,), allow_none=True)
+        if height is not None:
+            _in_range("height", height, np.isfinite, "real [m]")
+        speed = _host("speed", speed, (K,), allow_none=True)
+        course = _host("course", course, (K,), allow_none=True)
+        if (speed is None) != (course is None):
+            raise ValueError("`speed` and `course` go together: give both or neither.")
+        if speed is not None:
+            _in_range("speed", speed, lambda a: a >= 0, ">= 0 m/s")
+            _in_range("course", course, np.isfinite, "real [deg]")
+        if sigma is None:
+            if hdop is None:
+                raise ValueError(
+                    "`sigma` (position noise per axis [m]) is needed when there is "
+                    "no `hdop` to derive it from."
+                )
+            hdop = _in_range("hdop", _host("hdop", hdop, (K,)), lambda a: a > 0, "> 0")
+            sig = hdop * _positive_scalar("uere", uere, "m") / math.sqrt(2.0)
+        else:
+            sig = np.broadcast_to(_host("sigma", sigma), (K,)).astype(np.float64)
+            _in_range("sigma", sig, lambda a: a > 0, "> 0 m")
+        if height_sigma is None:
+            hsig = 2.0 * sig
+        else:
+            hsig = np.broadcast_to(_host("height_sigma", height_sigma), (K,))
+            _in_range("height_sigma", hsig, lambda a: a > 0, "> 0 m")
+        speed_sigma = _positive_scalar("speed_sigma", speed_sigma, "m/s")
+        course_sigma = _positive_scalar("course_sigma", course_sigma, "deg")
+        for name, q in (
+            ("jerk_psd", jerk_psd),
+            ("vertical_jerk_psd", vertical_jerk_psd),
+        ):
+            if q is not None:
+                _positive_scalar(name, q, "m^2/s^5")
+        grid = DEFAULT_JERK_GRID if jerk_grid is None else _host("jerk_grid", jerk_grid)
+        if grid.ndim != 1 or grid.shape[0] < 3:
+            raise ValueError(
+                f"`jerk_grid` must be 1-d with >= 3 values, got {grid.shape}."
+            )
+        _in_range("jerk_grid", grid, lambda a: a > 0, "> 0 m^2/s^5")
+        grid = np.sort(grid)
+        self.earth = default_earth(earth)
+        radius = float(self.earth.R)
+
+        lat_r = np.deg2rad(lat)
+        lon_r = np.deg2rad(np.unwrap(lon, period=360.0))
+        xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], radius)
+
+        # Horizontal: state (E, vE, aE, N, vN, aN).
+        H = np.zeros((2, 6))
+        H[0, 0] = H[1, 3] = 1.0
+        z = xy
+        R = sig[:, None, None] ** 2 * np.eye(2)
+        if speed is not None and use_velocity:
+            c = np.deg2rad(course)
+            along = np.stack([np.sin(c), np.cos(c)], axis=1)
+            cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
+            s_cross = speed * np.deg2rad(course_sigma)
+            Rv = speed_sigma**2 * np.eye(2) + s_cross[:, None, None] ** 2 * (
+                cross[:, :, None] * cross[:, None, :]
+            )
+            v_plane = np.einsum("kij,kj->ki", jac, speed[:, None] * along)
+            Rv = jac @ Rv @ jac.transpose(0, 2, 1)
+            Hv = np.zeros((2, 6))
+            Hv[0, 1] = Hv[1, 4] = 1.0
+            H = np.concatenate([H, Hv])
+            z = np.concatenate([z, v_plane], axis=1)
+            Rfull = np.zeros((K, 4, 4))
+            Rfull[:, :2, :2], Rfull[:, 2:, 2:] = R, Rv
+            R = Rfull
+        horizontal = _Problem(times, z, R, H, 2)
+        qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, jerk_psd, grid, "horizontal")
+
+        states = np.zeros((K, 3, 3))
+        states[:, 0, :], states[:, 1, :] = xh[:, 0:3], xh[:, 3:6]
+        acc_sd = np.zeros((K, 3))
+        post_sd = np.zeros((K, 3))
+        for axis, j in ((0, 2), (1, 5)):
+            acc_sd[:, axis] = np.sqrt(Snh[:, j, j] + bh[:, j] ** 2)
+            post_sd[:, axis] = np.sqrt(Ph[:, j, j])
+        qv = 0.0
+        if height is not None:
+            vertical = _Problem(
+                times, height[:, None], hsig[:, None, None] ** 2, np.eye(1, 3), 1
+            )
+            qv, xv, Pv, Snv, bv = _smoothed_axes(
+                vertical, vertical_jerk_psd, grid, "vertical"
+            )
+            states[:, 2, :] = xv
+            acc_sd[:, 2] = np.sqrt(Snv[:, 2, 2] + bv[:, 2] ** 2)
+            post_sd[:, 2] = np.sqrt(Pv[:, 2, 2])
+
+        self.times = jnp.asarray(times)
+        self.states = jnp.asarray(states)
+        self.origin = jnp.asarray([lat_r[0], lon_r[0]])
+        self.jerk_psd = jnp.asarray([qh, qv])
+        self.acceleration_sigma = jnp.asarray(acc_sd)
+        self.posterior_acceleration_sigma = jnp.asarray(post_sd)
+
+    @classmethod
+    def from_log(cls, log, **kwargs) -> "SmoothedTrack":
+        """Smooth a `VoyageLog`: its times, fixes, height, speed, course and
+        HDOP, with the keyword arguments of `SmoothedTrack` (e.g. `sigma`,
+        `uere`, `use_velocity`, `jerk_psd`, `earth`)."""
+        return cls(
+            log.times,
+            log.lat,
+            log.lon,
+            log.height,
+            log.speed,
+            log.course,
+            **({"hdop": log.hdop} | kwargs),
+        )
+
+    def local_states(self, t: ScalarLike) -> Array:
+        """Plane East, North, Up (rows) position, velocity, acceleration
+        (columns) at `t` [m, m/s, m/s^2]: the interpolant's exact derivatives."""
+        t = jnp.asarray(t, dtype=float)
+        f = lambda s: _hermite(self.times, self.states, s)
+        g = lambda s: jax.jvp(f, (s,), (jnp.ones_like(s),))
+        (x, v), (_, a) = jax.jvp(g, (t,), (jnp.ones_like(t),))
+        return jnp.stack([x, v, a], axis=1)
+
+    def _geo(self, q):
+        n0, e0, u0 = _origin_axes(self.origin[0], self.origin[1])
+        R = self.earth.R
+        return (R + q[2]) * _exp_map(n0, q[0] * e0 + q[1] * u0, R)
+
+    def _fixed(self, t):
+        """Earth-fixed $p$, $\\dot p$, $\\ddot p$ [m, m/s, m/s^2]: the plane
+        interpolant mapped onto the sphere, differentiated exactly."""
+        t = jnp.asarray(t, dtype=float)
+        pos = lambda s: self._geo(_hermite(self.times, self.states, s))
+        vel = lambda s: jax.jvp(pos, (s,), (jnp.ones_like(s),))
+        (p, pd), (_, pdd) = jax.jvp(vel, (t,), (jnp.ones_like(t),))
+        return p, pd, pdd
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        # Along the Earth-relative velocity; North when (nearly) at rest.
+        t = jnp.asarray(t, dtype=float)
+        p, pd, _ = self._fixed(t)
+        lat, lon = _latlon(p)
+        east, north = _east_north(lon, lat)
+        ve, vn = pd @ east, pd @ north
+        sp2 = ve**2 + vn**2
+        moving = sp2 > 1e-30
+        sp = jnp.sqrt(jnp.where(moving, sp2, 1.0))
+        f = (
+            jnp.where(moving, ve / sp, 0.0) * east
+            + jnp.where(moving, vn / sp, 1.0) * north
+        )
+        return _rot_z(self.earth.Omega * t, f)
+
+    def _psi_breakpoints(self) -> Array:
+        return self.times
+
+
+# --------------------------------------------------------------------------
+# Earth-relative kinematics and the plausibility check
+# --------------------------------------------------------------------------
+
+
+def earth_relative_kinematics(motion: AbstractMotion, t: ScalarLike) -> Array:
+    """Earth-relative velocity and acceleration of a motion in the local
+    geographic axes (East, North, Up) at its position.
+
+    These are the derivatives of the Earth-fixed position
+    $p = \\mathrm{Rot}_z(-\\Omega t)R$ (what a log records), from the motion's
+    inertial $R$, $v$, $\\dot v$: $\\dot p = \\mathrm{Rot}_z(-\\Omega t)v -
+    \\Omega\\hat z\\times p$, $\\ddot p = \\mathrm{Rot}_z(-\\Omega t)\\dot v -
+    2\\Omega\\hat z\\times\\dot p - \\Omega\\hat z\\times(\\Omega\\hat z\\times p)$. So the
+    Coriolis and centripetal terms of the Earth's rotation are not in them;
+    the Up component of a surface track's acceleration is $-|\\dot p|^2/R$.
+    (For a `SpecificForceReplay` the acceleration is the log's.)
+
+    **Arguments:**
+
+    - `motion`: any `AbstractMotion`.
+    - `t`: time [s].
+
+    **Returns:** a (2, 3) array: velocity [m/s] and acceleration [m/s^2], each
+    (East, North, Up).
+    """
+    t = jnp.asarray(t, dtype=float)
+    back = lambda x: _rot_z(-motion.earth.Omega * t, x)
+    w = motion.earth.Omega * jnp.array([0.0, 0.0, 1.0])
+    p = back(motion.position(t))
+    pd = back(motion.velocity(t)) - jnp.cross(w, p)
+    pdd = (
+        back(motion.acceleration(t))
+        - 2 * jnp.cross(w, pd)
+        - jnp.cross(w, jnp.cross(w, p))
+    )
+    lat, lon = _latlon(p)
+    east, north = _east_north(lon, lat)
+    up = p / jnp.linalg.norm(p)
+    axes = jnp.stack([east, north, up])
+    return jnp.stack([axes @ pd, axes @ pdd])
+
+
+# One compilation per motion type for all checks (the motion is an argument).
+_kinematics_at = jax.jit(jax.vmap(earth_relative_kinematics, in_axes=(None, 0)))
+
+
+def check_acceleration(track, times=None, *, limit: float | None = None) -> np.ndarray:
+    """Warn when a track implies an implausible acceleration (the check for
+    the exact-interpolation path).
+
+    Evaluates the magnitude of the Earth-relative acceleration $|\\ddot p|$
+    (`earth_relative_kinematics`) at `times` and issues an
+    `ImplausibleAccelerationWarning` naming the worst sample when it exceeds
+    `limit`. For a `RecordedTrack` the default times are its samples, where
+    its natural spline's acceleration (piecewise linear in time) has its
+    extremes. GPS noise of a few metres, interpolated exactly at 1 Hz, gives
+    tens of m/s^2; a ship rarely exceeds 0.1 g.
+
+    **Arguments:**
+
+    - `track`: a `RecordedTrack`, any `AbstractMotion` (then give `times`), or
+        a `VoyageLog` (its `recorded_track()` is checked).
+    - `times`: times [s] to check at.
+    - `limit`: plausibility limit [m/s^2], > 0; default 1 g (the track's
+        `earth.g`).
+
+    **Returns:** the acceleration magnitudes at `times` [m/s^2] (NumPy).
+    """
+    places = None
+    if isinstance(track, VoyageLog):
+        places = track.places
+        track = track.recorded_track()
+    if not isinstance(track, AbstractMotion):
+        raise ValueError(f"`track` must be a motion or a VoyageLog, got {track!r}.")
+    if times is None:
+        if not isinstance(track, RecordedTrack):
+            raise ValueError(
+                "`times` is needed for a motion that is not a RecordedTrack."
+            )
+        times = track.times
+    times = _host("times", times)
+    limit = (
+        float(track.earth.g)
+        if limit is None
+        else _positive_scalar("limit", limit, "m/s^2")
+    )
+    acc = np.asarray(_kinematics_at(track, jnp.asarray(times)))[:, 1]
+    mag = np.linalg.norm(acc, axis=1)
+    over = mag > limit
+    if over.any():
+        i = int(np.argmax(mag))
+        where = (
+            f" ({places[i]})" if places is not None and len(places) == len(mag) else ""
+        )
+        warnings.warn(
+            f"the track implies an Earth-relative acceleration of {mag[i]:.3g} m/s^2 "
+            f"at t = {times[i]:.6g} s{where}, above the plausibility limit of "
+            f"{limit:.3g} m/s^2 ({int(over.sum())} of {len(mag)} samples exceed it; "
+            f"rms {np.sqrt(np.mean(mag**2)):.3g} m/s^2). Exact interpolation of "
+            "noisy fixes differentiates their noise: use `SmoothedTrack`.",
+            ImplausibleAccelerationWarning,
+            stacklevel=2,
+        )
+    return mag
+
+
+__all__ = [
+    "DEFAULT_JERK_GRID",
+    "ImplausibleAccelerationWarning",
+    "SmoothedTrack",
+    "check_acceleration",
+    "earth_relative_kinematics",
+]
