@@ -1,0 +1,305 @@
+"""Accelerometer replay: a logged specific force drives the models directly.
+
+An accelerometer measures the specific force, the non-gravitational part of
+the inertial acceleration,
+$$f = \\ddot R - g(R), \\qquad g(R) = -\\mu R/|R|^3,\\ \\mu = gR_E^2$$
+(mass attraction of the `Earth` model, no centrifugal part: $\\ddot R$ is
+inertial). So an accelerometer at rest on the Earth reads about $+g$ Up (the
+support pushes it up), and a free-falling one reads 0. The replay inverts
+this: $\\ddot R = f + g(R)$, with $R$ from a track. It is the suspension
+point's acceleration, the forcing of Magnus (1966) eq. (17) and eq. (8),
+measured rather than differentiated from positions; the velocity term of (17)
+and the frame come from the track's position and velocity.
+"""
+
+import dataclasses
+import datetime as dt
+from collections.abc import Mapping
+
+import jax.numpy as jnp
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from .._custom_types import Array, ScalarLike, Vector3
+from .._earth import Earth
+from .._motion import AbstractMotion, _east_north, _latlon
+from .._x64 import ensure_x64
+from ._logs import LogFormatError, _check_times, _read_table, _seconds
+
+# Standard gravity (CGPM 1901), for logs in units of g.
+_STANDARD_GRAVITY = 9.80665
+_FORCE_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": _STANDARD_GRAVITY}
+_LEVEL = ("f_east", "f_north", "f_up")
+_BODY = ("f_forward", "f_left", "f_up")
+_ATTITUDE = ("roll", "pitch", "yaw")
+
+
+def body_to_level(attitude) -> np.ndarray:
+    """Rotation matrices from body (forward, left, up) to level (East, North,
+    Up) axes.
+
+    Attitude angles, applied yaw, then pitch, then roll (intrinsic z-y-x):
+    `yaw` is the heading, clockwise from North; `pitch` is positive bow-down
+    (right-handed about the left axis, as `Pitch`); `roll` is positive
+    port-up (right-handed about the forward axis, as `Roll`). At zero angles
+    forward is North, left is West, up is Up.
+
+    **Arguments:**
+
+    - `attitude`: (..., 3) roll, pitch, yaw [deg].
+
+    **Returns:** (..., 3, 3) matrices C with $f_{level} = C f_{body}$.
+    """
+    a = np.deg2rad(np.asarray(attitude, dtype=np.float64))
+    roll, pitch, yaw = a[..., 0], a[..., 1], a[..., 2]
+
+    def mat(rows):
+        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+    one, zero = np.ones_like(roll), np.zeros_like(roll)
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    # Heading: forward = sin(yaw) E + cos(yaw) N, left = -cos(yaw) E + sin(yaw) N.
+    Cy = mat([[sy, -cy, zero], [cy, sy, zero], [zero, zero, one]])
+    Cp = mat([[cp, zero, sp], [zero, one, zero], [-sp, zero, cp]])
+    Cr = mat([[one, zero, zero], [zero, cr, -sr], [zero, sr, cr]])
+    return Cy @ Cp @ Cr
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SpecificForceLog:
+    """A logged specific force, as read by `read_specific_force`.
+
+    **Fields:** `times` (K,) seconds from the first sample [s]; `force` (K, 3)
+    [m/s^2] in the `frame`'s axes: "level" (East, North, Up) or "body"
+    (forward, left, up); `attitude` (K, 3) roll, pitch, yaw [deg] for "body"
+    (else None); `start` (UTC datetime or None); `source`; `places` (the line
+    of each sample).
+    """
+
+    times: np.ndarray
+    force: np.ndarray
+    frame: str = "level"
+    attitude: np.ndarray | None = None
+    start: dt.datetime | None = None
+    source: str | None = None
+    places: tuple[str, ...] | None = None
+
+    def level_force(self) -> np.ndarray:
+        """The specific force in level axes (East, North, Up) [m/s^2]."""
+        if self.frame == "level":
+            return np.asarray(self.force)
+        return np.einsum("kij,kj->ki", body_to_level(self.attitude), self.force)
+
+
+def read_specific_force(
+    path,
+    *,
+    columns: Mapping[str, str] | None = None,
+    units: Mapping[str, str] | None = None,
+    max_gap: float | None = 10.0,
+    delimiter: str = ",",
+) -> SpecificForceLog:
+    """Read an accelerometer log of specific force from a CSV table.
+
+    Header cells are `name [unit]`, as for `read_csv`: `time [s]` (or `unix`,
+    `iso`), and either the level-frame columns `f_east`, `f_north`, `f_up`, or
+    the body-frame columns `f_forward`, `f_left`, `f_up` with `roll`,
+    `pitch`, `yaw` (see `body_to_level`). Force units `m/s^2` (default) or
+    `g` (9.80665 m/s^2); angles `deg` (default) or `rad`. The sign convention
+    is the accelerometer's: at rest, `f_up` is about +9.8 m/s^2.
+
+    **Arguments:** `path`; `columns` and `units` (field -> column name or
+    unit, as `read_csv`); `max_gap` [s]; `delimiter`.
+
+    **Returns:** a `SpecificForceLog`.
+
+    **Raises:** `LogFormatError` naming the line, as `read_csv`.
+    """
+    angle = {"deg": 1.0, "rad": 180.0 / np.pi}
+    fields = {k: _FORCE_UNITS for k in (*_LEVEL, *_BODY)} | {
+        k: angle for k in _ATTITUDE
+    }
+    values, times, tunit, places, source = _read_table(
+        path, fields, ("time", "f_up"), columns, units, delimiter
+    )
+    level = [k in values for k in _LEVEL[:2]]
+    body = [k in values for k in (*_BODY[:2], *_ATTITUDE)]
+    if all(level) and not any(body):
+        frame, names, attitude = "level", _LEVEL, None
+    elif all(body) and not any(level):
+        frame, names = "body", _BODY
+        attitude = np.stack([values[k] for k in _ATTITUDE], axis=1)
+    else:
+        raise LogFormatError(
+            source,
+            None,
+            "need the columns f_east, f_north, f_up (level frame) or f_forward, "
+            f"f_left, f_up, roll, pitch, yaw (body frame); found {sorted(values)}.",
+        )
+    force = np.stack([values[k] for k in names], axis=1)
+    secs, start = _seconds(times, tunit, None)
+    _check_times(secs, places, source, max_gap)
+    for arr, what in ((force, "force"), (attitude, "attitude")):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            i = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
+            raise LogFormatError(source, places[i], f"non-finite {what}.")
+    return SpecificForceLog(secs, force, frame, attitude, start, source, places)
+
+
+def _taylor_pieces(times, values, degree):
+    """Taylor coefficients (K-1, degree+1, m), lowest power first, of the
+    interpolating spline of `degree` on each interval [times[i], times[i+1]]
+    (knots at the samples: one polynomial per interval)."""
+    spline = make_interp_spline(times, values, k=degree)
+    left = times[:-1]
+    fact = 1.0
+    coeffs = []
+    for j in range(degree + 1):
+        coeffs.append(spline(left, nu=j) / fact)
+        fact *= j + 1
+    return np.stack(coeffs, axis=1)
+
+
+class SpecificForceReplay(AbstractMotion):
+    """A carrier whose acceleration is a logged specific force, with position
+    and velocity from a track.
+
+    $\\ddot R(t) = C(t) f(t) + g(R)$, $g(R) = -\\mu R/|R|^3$, where $f$ is the
+    logged specific force in level axes (East, North, Up at the track's
+    position $R(t)$, turned to inertial axes by $C(t)$) interpolated by a
+    spline of `degree` through the samples, and $R$, $\\dot R$ are the
+    track's. The acceleration is therefore NOT the derivative of the velocity:
+    the log and the track are two measurements of the same motion; (17) takes
+    its velocity term from the track and its acceleration term from the log.
+    Beyond the log's ends the end polynomials extrapolate.
+
+    **Arguments:**
+
+    - `track`: an `AbstractMotion` (e.g. a `SmoothedTrack`) for position,
+        velocity, the frame and `earth`.
+    - `times`: sample times of the log on the track's time axis [s], strictly
+        increasing (at least `degree + 1`; shift a log's own times by the
+        offset between the two starts).
+    - `force`: (K, 3) specific force [m/s^2], level axes (East, North, Up), or
+        body axes (forward, left, up) if `attitude` is given.
+    - `attitude`: (K, 3) roll, pitch, yaw [deg] (see `body_to_level`), or None.
+    - `degree`: 1, 3 or 5: the interpolating spline (3: not-a-knot cubic).
+    """
+
+    track: AbstractMotion
+    times: Array
+    coeffs: Array
+
+    def __init__(self, track: AbstractMotion, times, force, attitude=None, degree=3):
+        ensure_x64()
+        if not isinstance(track, AbstractMotion):
+            raise ValueError(f"`track` must be an AbstractMotion, got {track!r}.")
+        if degree not in (1, 3, 5):
+            raise ValueError(f"`degree` must be 1, 3 or 5, got {degree!r}.")
+        times = np.asarray(times, dtype=np.float64)
+        force = np.asarray(force, dtype=np.float64)
+        if times.ndim != 1 or times.shape[0] < degree + 1:
+            raise ValueError(
+                f"`times` must be 1-d with >= {degree + 1} samples, got {times.shape}."
+            )
+        if not np.all(np.isfinite(times)) or not np.all(np.diff(times) > 0):
+            raise ValueError("`times` must be finite and strictly increasing [s].")
+        if force.shape != times.shape + (3,):
+            raise ValueError(
+                f"`force` must have shape {times.shape + (3,)}, got {force.shape}."
+            )
+        if not np.all(np.isfinite(force)):
+            raise ValueError("`force` must be finite [m/s^2].")
+        if attitude is not None:
+            attitude = np.asarray(attitude, dtype=np.float64)
+            if attitude.shape != force.shape or not np.all(np.isfinite(attitude)):
+                raise ValueError(
+                    f"`attitude` must be finite with shape {force.shape} (roll, "
+                    f"pitch, yaw [deg]), got {attitude.shape}."
+                )
+            force = np.einsum("kij,kj->ki", body_to_level(attitude), force)
+        self.track = track
+        self.times = jnp.asarray(times)
+        self.coeffs = jnp.asarray(_taylor_pieces(times, force, degree))
+
+    @classmethod
+    def from_log(
+        cls, track: AbstractMotion, log: SpecificForceLog, time_offset=0.0, degree=3
+    ) -> "SpecificForceReplay":
+        """Replay a `SpecificForceLog` along `track`; `time_offset` [s] is the
+        log's first sample on the track's time axis (e.g. the difference of
+        the two logs' `start`)."""
+        return cls(
+            track, log.times + float(time_offset), log.force, log.attitude, degree
+        )
+
+    @property
+    def earth(self) -> Earth:
+        return self.track.earth
+
+    def specific_force(self, t: ScalarLike) -> Array:
+        """Interpolated specific force in level axes (East, North, Up) [m/s^2]."""
+        t = jnp.asarray(t, dtype=float)
+        i = jnp.clip(
+            jnp.searchsorted(self.times, t, side="right") - 1,
+            0,
+            self.times.shape[0] - 2,
+        )
+        c = self.coeffs[i]
+        x = t - self.times[i]
+        out = c[-1]
+        for j in range(c.shape[0] - 2, -1, -1):
+            out = out * x + c[j]
+        return out
+
+    def position(self, t: ScalarLike) -> Vector3:
+        return self.track.position(t)
+
+    def velocity(self, t: ScalarLike) -> Vector3:
+        return self.track.velocity(t)
+
+    def acceleration(self, t: ScalarLike) -> Vector3:
+        t = jnp.asarray(t, dtype=float)
+        r = self.track.position(t)
+        dist = jnp.linalg.norm(r)
+        up = r / dist
+        lat, lon = _latlon(r)
+        east, north = _east_north(lon, lat)
+        f = self.specific_force(t)
+        gravity = -self.earth.mu / dist**2 * up
+        return f[0] * east + f[1] * north + f[2] * up + gravity
+
+    def forward(self, t: ScalarLike) -> Vector3:
+        return self.track.forward(t)
+
+    def _psi_breakpoints(self) -> Array:
+        return self.track._psi_breakpoints()
+
+
+def specific_force(motion: AbstractMotion, t: ScalarLike) -> Array:
+    """The specific force an accelerometer at A would read, in level axes
+    (East, North, Up) [m/s^2]: $f = \\ddot R - g(R)$, $g = -\\mu R/|R|^3$.
+
+    **Arguments:** `motion` (any `AbstractMotion`), `t` [s].
+
+    **Returns:** (3,) East, North, Up; about (0, 0, +g) at rest.
+    """
+    t = jnp.asarray(t, dtype=float)
+    r = motion.position(t)
+    a = motion.acceleration(t)
+    dist = jnp.linalg.norm(r)
+    up = r / dist
+    lat, lon = _latlon(r)
+    east, north = _east_north(lon, lat)
+    f = a + motion.earth.mu / dist**2 * up
+    return jnp.stack([f @ east, f @ north, f @ up])
+
+
+__all__ = [
+    "SpecificForceLog",
+    "SpecificForceReplay",
+    "body_to_level",
+    "read_specific_force",
+    "specific_force",
+]
