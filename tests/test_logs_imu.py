@@ -1,0 +1,144 @@
+"""Accelerometer replay: a carrier's exact specific force, replayed along its
+track, gives back its acceleration and the position-driven simulation."""
+
+import os
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import schuler_jax as sj
+from schuler_jax.carrier._imu import (
+    SpecificForceReplay,
+    body_to_level,
+    read_specific_force,
+    specific_force,
+)
+from schuler_jax.carrier._logs import LogFormatError, read_csv
+from schuler_jax.carrier._smoothing import SmoothedTrack, _kinematics_at
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+VOYAGES = os.path.join(ROOT, "examples", "voyages")
+DT = 0.05  # s between accelerometer samples
+SPAN = 100.0  # s
+
+
+@pytest.fixture(scope="module")
+def carrier():
+    # 10 m/s on 030 at 45 N, +5 m/s from t = 30 s over 60 s (closed form).
+    return sj.GreatCircleCourse(
+        45.0, 0.0, 30.0, 10.0, (sj.SpeedChange(30.0, 5.0, 60.0),)
+    )
+
+
+@pytest.fixture(scope="module")
+def replay(carrier):
+    tk = jnp.arange(0.0, SPAN + 5.0, DT)
+    f = jax.jit(jax.vmap(lambda t: specific_force(carrier, t)))(tk)
+    return SpecificForceReplay(carrier, tk, f, degree=5)
+
+
+def test_specific_force_sign_at_rest():
+    f = np.asarray(specific_force(sj.AtRest(0.0), 0.0))
+    # On the equator at rest: g up less the centripetal Omega^2 R.
+    e = sj.Earth()
+    np.testing.assert_allclose(f, [0.0, 0.0, e.g - e.Omega**2 * e.R], atol=1e-12)
+
+
+def test_replay_reproduces_the_acceleration(carrier, replay):
+    at = jnp.asarray(replay.times[::50])
+    between = at[:-1] + DT / 3
+    exact = jax.vmap(carrier.acceleration)
+    got = jax.jit(jax.vmap(replay.acceleration))
+    # At the samples: f + g undoes f = a - g to round-off.
+    np.testing.assert_allclose(got(at), exact(at), rtol=0, atol=1e-13)
+    # Between them, the quintic spline's error (the speed profile's quintic
+    # smoothstep has a jump in its third derivative, so ~DT^2).
+    assert float(jnp.max(jnp.abs(got(between) - exact(between)))) < 1e-7
+    np.testing.assert_array_equal(replay.velocity(12.3), carrier.velocity(12.3))
+
+
+def test_replay_drives_the_linear_model(carrier, replay):
+    g = sj.GyroPendulum(m=2.0, A=4e-3, C=3e-3, H0=0.03)
+    design = g.replace(z_M=1.2 * sj.tuning(g).z_M_nu2)  # mistuned: v' matters
+    save = diffrax.SaveAt(ts=jnp.linspace(0.0, SPAN, 21))
+    by_position = sj.simulate_linear(design, carrier, 0.0, SPAN, saveat=save)
+    by_force = sj.simulate_linear(design, replay, 0.0, SPAN, saveat=save)
+
+    def rel(x, y):
+        return float(jnp.max(jnp.abs(x - y)) / jnp.max(jnp.abs(x)))
+
+    print(
+        f"replay vs position-driven: d {rel(by_position.d, by_force.d):.1e}, "
+        "acceleration term "
+        f"{rel(by_position.acceleration_term, by_force.acceleration_term):.1e}"
+    )
+    assert rel(by_position.d, by_force.d) < 1e-9
+    assert rel(by_position.acceleration_term, by_force.acceleration_term) < 1e-9
+    # The acceleration term is not negligible in d (the comparison has teeth).
+    assert float(jnp.max(jnp.abs(by_position.acceleration_term))) > 1e-3 * float(
+        jnp.max(jnp.abs(by_position.d))
+    )
+
+
+def test_example_accelerometer_log_along_smoothed_track():
+    flog = read_specific_force(os.path.join(VOYAGES, "imu.csv"))
+    assert flog.frame == "level" and flog.force.shape == (1201, 3)
+    track = SmoothedTrack.from_log(
+        read_csv(os.path.join(VOYAGES, "voyage.csv")),
+        jerk_psd=1e-5,
+        vertical_jerk_psd=1e-10,
+    )
+    rep = SpecificForceReplay.from_log(track, flog)
+    truth = np.loadtxt(os.path.join(VOYAGES, "truth.csv"), delimiter=",", skiprows=1)
+    ts = jnp.asarray(truth[10:-10:7, 0])
+    kin = np.asarray(_kinematics_at(rep, ts))
+    # The log's acceleration, less the Earth-rate terms of the track: the
+    # truth to the written 1e-6 m/s^2 and the track's few-metre position
+    # error in the direction of gravity (~1e-5 m/s^2).
+    np.testing.assert_allclose(kin[:, 1, 0], truth[10:-10:7, 5], atol=3e-5)
+    np.testing.assert_allclose(kin[:, 1, 1], truth[10:-10:7, 6], atol=3e-5)
+
+
+def test_body_frame_attitude():
+    # Heading 090, no roll or pitch: forward is East, left is North.
+    C = body_to_level([0.0, 0.0, 90.0])
+    np.testing.assert_allclose(C @ [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(C @ [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
+    # Pitch +10 deg (bow down) on heading 000: forward dips below the horizon.
+    f = body_to_level([0.0, 10.0, 0.0]) @ [1.0, 0.0, 0.0]
+    assert f[2] < 0 and f[1] > 0
+    # Roll +10 deg (port up) on heading 000: the left axis (West) rises.
+    left = body_to_level([10.0, 0.0, 0.0]) @ [0.0, 1.0, 0.0]
+    assert left[2] > 0 and left[0] < 0
+    # A body-frame log is the same level force.
+    att = np.array(
+        [[3.0, -2.0, 40.0], [5.0, 1.0, 45.0], [4.0, 0.0, 50.0], [2.0, 2.0, 55.0]]
+    )
+    level = np.array([[0.1, 0.2, 9.8]] * 4)
+    body = np.einsum("kji,kj->ki", body_to_level(att), level)
+    track = sj.AtRest(45.0)
+    a = SpecificForceReplay(track, np.arange(4.0), body, attitude=att, degree=3)
+    b = SpecificForceReplay(track, np.arange(4.0), level, degree=3)
+    np.testing.assert_allclose(a.specific_force(1.5), b.specific_force(1.5), atol=1e-14)
+
+
+def test_bad_input(tmp_path):
+    track = sj.AtRest(45.0)
+    with pytest.raises(ValueError, match="`force`"):
+        SpecificForceReplay(track, np.arange(5.0), np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="`times`"):
+        SpecificForceReplay(track, [0.0, 2.0, 1.0, 3.0], np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="`degree`"):
+        SpecificForceReplay(track, np.arange(5.0), np.zeros((5, 3)), degree=2)
+    p = tmp_path / "imu.csv"
+    p.write_text(
+        "time [s],f_east [m/s^2],f_north [m/s^2],f_up [m/s^2]\n0,0,0,9.8\n1,0,0\n"
+    )
+    with pytest.raises(LogFormatError, match="line 3: 3 fields"):
+        read_specific_force(p)
+    p.write_text("time [s],f_east,f_forward,f_up\n0,0,0,9.8\n1,0,0,9.8\n")
+    with pytest.raises(LogFormatError, match="level frame"):
+        read_specific_force(p)
