@@ -45,6 +45,12 @@ NMEA_START = dt.datetime(2024, 5, 14, 23, 58, 0, tzinfo=dt.UTC)
 KNOT = 1852.0 / 3600.0
 
 
+def _f(x, decimals: int) -> str:
+    """`x` with `decimals` decimals, never "-0.000" (round-off signs of zero
+    would make the files change between runs for nothing)."""
+    return f"{round(float(x), decimals) + 0.0:.{decimals}f}"
+
+
 def truth_course():
     """The true carrier, an `sj.Course`."""
     import schuler_jax as sj
@@ -94,12 +100,12 @@ def write_truth(path):
             w.writerow(
                 [
                     f"{t:.0f}",
-                    f"{lat[k]:.9f}",
-                    f"{lon[k]:.9f}",
-                    f"{kin[k, 0, 0]:.5f}",
-                    f"{kin[k, 0, 1]:.5f}",
-                    f"{kin[k, 1, 0]:.7f}",
-                    f"{kin[k, 1, 1]:.7f}",
+                    _f(lat[k], 9),
+                    _f(lon[k], 9),
+                    _f(kin[k, 0, 0], 5),
+                    _f(kin[k, 0, 1], 5),
+                    _f(kin[k, 1, 0], 7),
+                    _f(kin[k, 1, 1], 7),
                 ]
             )
 
@@ -117,7 +123,7 @@ def write_imu(path):
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["time [s]", "f_east [m/s^2]", "f_north [m/s^2]", "f_up [m/s^2]"])
         for k, t in enumerate(np.asarray(ts)):
-            w.writerow([f"{t:.0f}"] + [f"{v:.6f}" for v in f[k]])
+            w.writerow([f"{t:.0f}"] + [_f(v, 6) for v in f[k]])
 
 
 def read_truth(path) -> dict:
@@ -187,13 +193,13 @@ def write_csv(path, obs):
         for k in range(obs["time"].shape[0]):
             w.writerow(
                 [
-                    f"{obs['time'][k]:.0f}",
-                    f"{obs['lat'][k]:.7f}",
-                    f"{obs['lon'][k]:.7f}",
-                    f"{obs['height'][k]:.1f}",
-                    f"{obs['speed'][k]:.2f}",
-                    f"{obs['course'][k]:.1f}",
-                    f"{obs['hdop'][k]:.2f}",
+                    _f(obs["time"][k], 0),
+                    _f(obs["lat"][k], 7),
+                    _f(obs["lon"][k], 7),
+                    _f(obs["height"][k], 1),
+                    _f(obs["speed"][k], 2),
+                    _f(obs["course"][k], 1),
+                    _f(obs["hdop"][k], 2),
                 ]
             )
 
