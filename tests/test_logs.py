@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from schuler_jax.carrier._logs import (
+from schuler_jax.carrier import (
     LogFormatError,
     VoyageLog,
     read_csv,

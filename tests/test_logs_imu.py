@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax.carrier._imu import (
+from schuler_jax.carrier import (
+    LogFormatError,
     SpecificForceReplay,
     body_to_level,
+    read_csv,
     read_specific_force,
     specific_force,
 )
-from schuler_jax.carrier._logs import LogFormatError, read_csv
 from schuler_jax.carrier._smoothing import SmoothedTrack, _kinematics_at
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

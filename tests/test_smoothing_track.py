@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax.carrier._logs import read_csv
+from schuler_jax.carrier import read_csv
 from schuler_jax.carrier._smoothing import (
     ImplausibleAccelerationWarning,
     SmoothedTrack,

@@ -31,6 +31,21 @@ from ._earth import (
     Earth as Earth,
     default_earth as default_earth,
 )
+from ._imu import (
+    SpecificForceLog as SpecificForceLog,
+    SpecificForceReplay as SpecificForceReplay,
+    body_to_level as body_to_level,
+    read_specific_force as read_specific_force,
+    specific_force as specific_force,
+)
+from ._logs import (
+    DEFAULT_COLUMNS as DEFAULT_COLUMNS,
+    LogFormatError as LogFormatError,
+    VoyageLog as VoyageLog,
+    read_csv as read_csv,
+    read_gpx as read_gpx,
+    read_nmea as read_nmea,
+)
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
     AbstractRotation as AbstractRotation,
@@ -45,6 +60,13 @@ from ._perturbations import (
 )
 from ._recorded import (
     RecordedTrack as RecordedTrack,
+)
+from ._smoothing import (
+    DEFAULT_JERK_GRID as DEFAULT_JERK_GRID,
+    ImplausibleAccelerationWarning as ImplausibleAccelerationWarning,
+    SmoothedTrack as SmoothedTrack,
+    check_acceleration as check_acceleration,
+    earth_relative_kinematics as earth_relative_kinematics,
 )
 from ._spectrum import (
     AbstractBand as AbstractBand,

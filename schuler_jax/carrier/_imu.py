@@ -21,9 +21,10 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from .._custom_types import Array, ScalarLike, Vector3
-from .._earth import Earth
-from .._motion import AbstractMotion, _east_north, _latlon
+from .._frames import east_north, latlon
 from .._x64 import ensure_x64
+from ._base import AbstractMotion
+from ._earth import Earth
 from ._logs import LogFormatError, _check_times, _read_table, _seconds
 
 # Standard gravity (CGPM 1901), for logs in units of g.
@@ -264,8 +265,8 @@ class SpecificForceReplay(AbstractMotion):
         r = self.track.position(t)
         dist = jnp.linalg.norm(r)
         up = r / dist
-        lat, lon = _latlon(r)
-        east, north = _east_north(lon, lat)
+        lat, lon = latlon(r)
+        east, north = east_north(lon, lat)
         f = self.specific_force(t)
         gravity = -self.earth.mu / dist**2 * up
         return f[0] * east + f[1] * north + f[2] * up + gravity
@@ -290,8 +291,8 @@ def specific_force(motion: AbstractMotion, t: ScalarLike) -> Array:
     a = motion.acceleration(t)
     dist = jnp.linalg.norm(r)
     up = r / dist
-    lat, lon = _latlon(r)
-    east, north = _east_north(lon, lat)
+    lat, lon = latlon(r)
+    east, north = east_north(lon, lat)
     f = a + motion.earth.mu / dist**2 * up
     return jnp.stack([f @ east, f @ north, f @ up])
 

@@ -161,7 +161,7 @@ class VoyageLog:
         """The exact interpolation of these fixes, `RecordedTrack` (a natural
         cubic spline through every sample: for clean, simulated data only;
         see `check_acceleration`)."""
-        from .._motion import RecordedTrack
+        from ._recorded import RecordedTrack
 
         return RecordedTrack(self.times, self.lat, self.lon, self.height, earth)
 

@@ -63,19 +63,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, ScalarLike, Vector3
-from .._earth import Earth, default_earth
-from .._motion import (
-    AbstractEarthFixedMotion,
-    AbstractMotion,
-    RecordedTrack,
-    _east_north,
-    _exp_map,
-    _latlon,
-    _rot_z,
-    geocentric_unit,
-)
+from .._frames import east_north, geocentric_unit, latlon, rot_z
 from .._x64 import ensure_x64
+from ._base import AbstractEarthFixedMotion, AbstractMotion
+from ._courses import _exp_map
+from ._earth import Earth, default_earth
 from ._logs import VoyageLog
+from ._recorded import RecordedTrack
 
 # The default grid of jerk spectral densities [m^2/s^5] for the likelihood:
 # 1e-10 (a steady ship) to 1 (violent manoeuvring), 4 points per decade.
@@ -97,7 +91,7 @@ class ImplausibleAccelerationWarning(UserWarning):
 def _origin_axes(lat0, lon0):
     """Unit radial, East and North vectors at the first fix [rad], Earth-fixed."""
     n0 = geocentric_unit(lat0, lon0)
-    e0, u0 = _east_north(lon0, lat0)
+    e0, u0 = east_north(lon0, lat0)
     return n0, e0, u0
 
 
@@ -119,7 +113,7 @@ def _to_plane(lat, lon, lat0, lon0, radius):
 
     def one(la, lo):
         n = geocentric_unit(la, lo)
-        east, north = _east_north(lo, la)
+        east, north = east_north(lo, la)
         f = lambda v: _log_map(n0, e0, u0, v, radius)
         xy, de = jax.jvp(f, (n,), (east / radius,))
         _, dn = jax.jvp(f, (n,), (north / radius,))
@@ -587,8 +581,8 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         # Along the Earth-relative velocity; North when (nearly) at rest.
         t = jnp.asarray(t, dtype=float)
         p, pd, _ = self._fixed(t)
-        lat, lon = _latlon(p)
-        east, north = _east_north(lon, lat)
+        lat, lon = latlon(p)
+        east, north = east_north(lon, lat)
         ve, vn = pd @ east, pd @ north
         sp2 = ve**2 + vn**2
         moving = sp2 > 1e-30
@@ -597,7 +591,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
             jnp.where(moving, ve / sp, 0.0) * east
             + jnp.where(moving, vn / sp, 1.0) * north
         )
-        return _rot_z(self.earth.Omega * t, f)
+        return rot_z(self.earth.Omega * t, f)
 
     def _psi_breakpoints(self) -> Array:
         return self.times
@@ -630,7 +624,7 @@ def earth_relative_kinematics(motion: AbstractMotion, t: ScalarLike) -> Array:
     (East, North, Up).
     """
     t = jnp.asarray(t, dtype=float)
-    back = lambda x: _rot_z(-motion.earth.Omega * t, x)
+    back = lambda x: rot_z(-motion.earth.Omega * t, x)
     w = motion.earth.Omega * jnp.array([0.0, 0.0, 1.0])
     p = back(motion.position(t))
     pd = back(motion.velocity(t)) - jnp.cross(w, p)
@@ -639,8 +633,8 @@ def earth_relative_kinematics(motion: AbstractMotion, t: ScalarLike) -> Array:
         - 2 * jnp.cross(w, pd)
         - jnp.cross(w, jnp.cross(w, p))
     )
-    lat, lon = _latlon(p)
-    east, north = _east_north(lon, lat)
+    lat, lon = latlon(p)
+    east, north = east_north(lon, lat)
     up = p / jnp.linalg.norm(p)
     axes = jnp.stack([east, north, up])
     return jnp.stack([axes @ pd, axes @ pdd])
