@@ -52,7 +52,7 @@ from ..carrier import AbstractMotion
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._initial import nonlinear_initial_state
-from ._linear import _default_dt0, _initial_state, _transported
+from ._linear import _default_dt0, _Field, _initial_state
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
 
 # Rows of effect switches (speed, heave, transported frame) for the four
@@ -60,59 +60,6 @@ from ._nonlinear import NonlinearSolution, simulate_nonlinear
 _SWITCHES = jnp.array(
     [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
 )
-
-
-def _radial(motion: AbstractMotion, t):
-    """$r = |R|$, $\\dot r$, $\\ddot r$ [m, m/s, m/s^2] and $|v_h|^2$ [m^2/s^2]."""
-    R, V, a = motion.position(t), motion.velocity(t), motion.acceleration(t)
-    r = jnp.linalg.norm(R)
-    n = R / r
-    rdot = V @ n
-    vh2 = V @ V - rdot**2
-    return r, rdot, a @ n + vh2 / r, vh2
-
-
-class _ExtendedField(eqx.Module):
-    """The first-order-in-d horizontal equation of (8) with exact kinematics
-    (module docstring), with switches for the speed and heave terms and the
-    frame; state (Re d, Im d, Re d', Im d', psi).
-
-    With switches (0, 0, 1) this is (17) exactly as `simulate_linear` solves it;
-    with frame switch 0 the East/North components of v, vdot are used as if
-    they were transported-frame ones (the twist terms missing)."""
-
-    design: GyroPendulum
-    motion: AbstractMotion
-    switches: Float[Array, " 3"]
-
-    def __call__(self, t, y, args):
-        del args
-        des, earth = self.design, self.motion.earth
-        s_speed, s_heave, s_frame = self.switches
-        m, z, A, C, H0 = des.m, des.z_M, des.A, des.C, des.H0
-        v_tr, vdot_tr, psi_dot, psi = _transported(self.motion, t, y[4])
-        rot = cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
-        v, vdot = rot * v_tr, rot * vdot_tr
-        r_true, rdot, rddot, vh2 = _radial(self.motion, t)
-        r = earth.R + s_heave * (r_true - earth.R)
-        g = earth.mu / r**2
-        k0 = (
-            m * g * z
-            - 3 * g / r * (C - A)
-            - s_speed * (m * z - A / r) * vh2 / r
-            + s_heave * m * z * rddot
-        )
-        dd = jax.lax.complex(y[0], y[1])
-        ddot = jax.lax.complex(y[2], y[3])
-        centripetal = s_speed * (A / r**2) * jnp.real(jnp.conj(v) * dd)
-        f = (
-            as_complex(m * z - A / r) * vdot
-            + as_complex(s_heave * 2 * A * rdot / r**2) * v
-            + 1j * as_complex(H0 / r) * v
-            + as_complex(centripetal) * v
-        )
-        dddot = (f + 1j * as_complex(H0) * ddot - as_complex(k0) * dd) / as_complex(A)
-        return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
 
 
 class ModelComparison(eqx.Module):
@@ -287,7 +234,7 @@ def _compare(
             ]
         )
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_ExtendedField(design, motion, switches)),
+            diffrax.ODETerm(_Field(design, motion, switches)),
             linear_solver,
             t0,
             t1,

@@ -266,47 +266,105 @@ def _default_dt0(md):
     return 0.05 / jnp.maximum(jnp.abs(md.omega_nutation), jnp.abs(md.omega_precession))
 
 
+def _radial(motion: AbstractMotion, t):
+    """$r = |R|$, $\\dot r$, $\\ddot r$ [m, m/s, m/s^2] and $|v_h|^2$ [m^2/s^2]."""
+    R, V, a = motion.position(t), motion.velocity(t), motion.acceleration(t)
+    r = jnp.linalg.norm(R)
+    n = R / r
+    rdot = V @ n
+    vh2 = V @ V - rdot**2
+    return r, rdot, a @ n + vh2 / r, vh2
+
+
 class _Field(AbstractSplitField):
     """(17) as a real first-order system; state (Re d, Im d, Re d', Im d', psi).
+    The one right-hand side of (17): `simulate_linear`, `linear_closed_form`'s
+    checks and `compare_models` all use it.
 
     Split as $f(t, y) = \\mathrm{rate}(y, \\mathrm{kinematics}(t))$, the
     interface through which `FastGyro` evaluates the carrier's kinematics once
     per step, batched over its stage times, with their exact time derivative
-    (a plain exponential Rosenbrock solver for (17) with `project=False`)."""
+    (a plain exponential Rosenbrock solver for (17) with `project=False`).
+
+    With `switches` = (speed, heave, frame) (the model comparison,
+    `compare_models`) the field is the first-order-in-d horizontal equation of
+    (8) with exact kinematics (see `compare_models`): speed 1 adds the stiffness
+    change $-(m z_M - A/r)|v|^2/r$ and the centripetal term; heave 1 puts $g$
+    and $1/r$ at the actual radius and adds $m z_M\\ddot r$ and
+    $2A\\dot r v/r^2$; frame 0 uses the East/North components of $v$, $\\dot v$
+    as if they were transported-frame ones (the twist terms missing). Switches
+    (0, 0, 1) are (17) itself, to round-off."""
 
     design: GyroPendulum
     motion: AbstractMotion
+    switches: Float[Array, " 3"] | None = None
 
     def kinematics(self, t):
         """The forcing of (17) at `t`, packed real: Re, Im of the inertial
         horizontal $v$ [m/s] and $\\dot v$ [m/s^2] and the twist rate $w_z$
         [rad/s]; East/North axes (turned to the transported frame by the
         state's $\\psi$ in `rate`), or the transported frame for a motion with
-        its own `horizontal`."""
+        its own `horizontal`. With `switches`, also the motion's own $\\psi$
+        (0 where the state carries it) and `_radial`."""
+        psi = jnp.zeros(())
         if _has_own_horizontal(self.motion):
             hk = self.motion.horizontal(t)
-            v, vdot, wz = hk.v, hk.vdot, hk.twist
+            v, vdot, wz, psi = hk.v, hk.vdot, hk.twist, hk.psi
         else:
             v, vdot, wz = _east_north_kinematics(self.motion, t)
-        return jnp.stack([v.real, v.imag, vdot.real, vdot.imag, wz])
+        parts = [v.real, v.imag, vdot.real, vdot.imag, wz]
+        if self.switches is not None:
+            parts += [psi, *_radial(self.motion, t)]
+        return jnp.stack(parts)
 
     def rate(self, y, kin):
         d = self.design
         earth = self.motion.earth
         A, H0, R = d.A, d.H0, earth.R
-        k = stiffness(d, earth)
         v = jax.lax.complex(kin[0], kin[1])
         vdot = jax.lax.complex(kin[2], kin[3])
-        if not _has_own_horizontal(self.motion):
-            rot = cis(-y[4])  # East/North -> transported frame
+        own = _has_own_horizontal(self.motion)
+        psi = kin[5] if (own and self.switches is not None) else y[4]
+        if not own:
+            rot = cis(-psi)  # East/North -> transported frame
             v, vdot = rot * v, rot * vdot
         psi_dot = -kin[4]
-        f = as_complex(d.m * d.z_M - A / R) * vdot + 1j * as_complex(H0 / R) * v
         dd = jax.lax.complex(y[0], y[1])
         ddot = jax.lax.complex(y[2], y[3])
+        if self.switches is None:
+            k = stiffness(d, earth)
+            f = as_complex(d.m * d.z_M - A / R) * vdot + 1j * as_complex(H0 / R) * v
+        else:
+            k, f = self._extended(v, vdot, psi, dd, kin[6:])
         # A d'' = f + i H0 d' - k d, eq. (17).
         dddot = (f + 1j * as_complex(H0) * ddot - as_complex(k) * dd) / as_complex(A)
         return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
+
+    def _extended(self, v_tr, vdot_tr, psi, dd, radial):
+        """Stiffness $k_0$ and forcing of the comparison's equation (see
+        `compare_models`) for the state's `dd` and transported `v`, `vdot`."""
+        des, earth = self.design, self.motion.earth
+        s_speed, s_heave, s_frame = self.switches
+        m, z, A, C, H0 = des.m, des.z_M, des.A, des.C, des.H0
+        rot = cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
+        v, vdot = rot * v_tr, rot * vdot_tr
+        r_true, rdot, rddot, vh2 = radial
+        r = earth.R + s_heave * (r_true - earth.R)
+        g = earth.mu / r**2
+        k0 = (
+            m * g * z
+            - 3 * g / r * (C - A)
+            - s_speed * (m * z - A / r) * vh2 / r
+            + s_heave * m * z * rddot
+        )
+        centripetal = s_speed * (A / r**2) * jnp.real(jnp.conj(v) * dd)
+        f = (
+            as_complex(m * z - A / r) * vdot
+            + as_complex(s_heave * 2 * A * rdot / r**2) * v
+            + 1j * as_complex(H0 / r) * v
+            + as_complex(centripetal) * v
+        )
+        return k0, f
 
 
 def simulate_linear(
