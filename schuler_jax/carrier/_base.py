@@ -31,11 +31,11 @@ from typing import ClassVar
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.custom_derivatives import SymbolicZero
 
 from .._custom_types import Array, Scalar, ScalarLike, Vector3
 from .._frames import cis, east_north, geocentric_unit, latlon, rot_z, wrap
+from .._quadrature import gauss_legendre
 from .._validate import as_scalar, check, finite
 from ._earth import Earth, default_earth
 
@@ -43,7 +43,7 @@ from ._earth import Earth, default_earth
 # development of a manoeuvring course). The integrands are analytic on each
 # interval and vary slowly (minutes), so 24 nodes is far beyond convergence.
 _GL_N = 24
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(_GL_N)
+_GL_X, _GL_W = gauss_legendre(_GL_N)
 
 # Below this distance from the polar axis (as sin of colatitude) East/North are
 # undefined; quantities referring to them fail with a message instead of NaN.

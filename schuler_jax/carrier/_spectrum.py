@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Scalar, ScalarLike
+from .._quadrature import gauss_legendre
 from .._validate import as_float, check, finite, positive
 
 # Number of Gauss-Legendre nodes per panel used to normalise band shapes that
@@ -35,7 +36,7 @@ _NORM_NODES = 64
 
 
 def _gauss_legendre(n: int):
-    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = gauss_legendre(n)
     return jnp.asarray(x), jnp.asarray(w)
 
 
@@ -435,6 +436,12 @@ def realise_lines(
 
     **Returns:** a `MultiSine`.
     """
+    if (
+        isinstance(n_lines, bool)
+        or not isinstance(n_lines, int | np.integer)
+        or n_lines < 1
+    ):
+        raise ValueError(f"`n_lines` must be an integer >= 1; got {n_lines!r}.")
     Ws, cs = [], []
     keys = jax.random.split(key, len(spectrum.bands))
     for k, band in zip(keys, spectrum.bands.values(), strict=True):
