@@ -10,6 +10,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.core import Tracer
 
 from ._x64 import ensure_x64
 
@@ -17,7 +18,7 @@ from ._x64 import ensure_x64
 def as_float(name: str, value) -> jax.Array:
     """Convert `value` to a float64 array, refusing float32 mode and non-numbers."""
     ensure_x64()
-    if isinstance(value, jax.core.Tracer):
+    if isinstance(value, Tracer):
         if not jnp.issubdtype(value.dtype, jnp.floating):
             value = value.astype(jnp.float64)
         return value
@@ -45,7 +46,7 @@ def check(name: str, value: jax.Array, ok: jax.Array | bool, allowed: str) -> ja
     `allowed` states the allowed range in words, e.g. "> 0 kg".
     """
     msg = f"`{name}` must be finite and {allowed}"
-    if isinstance(value, jax.core.Tracer) or isinstance(ok, jax.core.Tracer):
+    if isinstance(value, Tracer) or isinstance(ok, Tracer):
         return eqx.error_if(value, jnp.logical_not(ok), msg + " (checked under jit).")
     if not bool(np.all(np.asarray(ok))):
         shown = np.asarray(value)
@@ -69,7 +70,7 @@ def finite(name: str, value, unit: str = "") -> jax.Array:
 
 
 def is_concrete(*values) -> bool:
-    return not any(isinstance(v, jax.core.Tracer) for v in values)
+    return not any(isinstance(v, Tracer) for v in values)
 
 
 __all__ = ["as_float", "as_scalar", "check", "finite", "is_concrete", "positive"]

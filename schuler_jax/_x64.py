@@ -21,5 +21,5 @@ class Float64RequiredError(RuntimeError):
 
 def ensure_x64() -> None:
     """Raise `Float64RequiredError` unless `jax_enable_x64` is on."""
-    if not jax.config.jax_enable_x64:
+    if not jax.config.read("jax_enable_x64"):
         raise Float64RequiredError(X64_HELP)
