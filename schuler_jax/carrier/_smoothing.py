@@ -57,10 +57,12 @@ differentiates like any other.
 
 import math
 import warnings
+from typing import Literal, overload
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.core import Tracer
 
 from .._custom_types import Array, ScalarLike, Vector3
 from .._frames import east_north, geocentric_unit, latlon, rot_z
@@ -267,6 +269,7 @@ def _smoothed_axes(pb, q, grid, what):
     if q is None:
         q, _ = _max_likelihood(pb, grid, what)
     xs, Ps, Sn = _smooth(pb, q)
+    assert Sn is not None  # `noise=True` (the default) returns it
     # Plug-in smoothing bias (S - I) x: the smoother S applied to a
     # noise-free track, minus that track, for the track x = (2 - S) xs
     # ("twicing": S xs alone is smoothed twice and shows only (S - I) S of
@@ -282,12 +285,27 @@ def _smoothed_axes(pb, q, grid, what):
 # --------------------------------------------------------------------------
 
 
+@overload
+def _host(
+    name: str,
+    value,
+    shape: tuple[int, ...] | None = None,
+    allow_none: Literal[False] = False,
+) -> np.ndarray: ...
+
+
+@overload
+def _host(
+    name: str, value, shape: tuple[int, ...] | None = None, *, allow_none: bool
+) -> np.ndarray | None: ...
+
+
 def _host(name, value, shape=None, allow_none=False):
     if value is None:
         if allow_none:
             return None
         raise ValueError(f"`{name}` is required.")
-    if isinstance(value, jax.core.Tracer):
+    if isinstance(value, Tracer):
         raise ValueError(
             f"`{name}` is traced: a `SmoothedTrack` smooths concrete data once, "
             "outside `jit`/`vmap` (evaluating it works under both)."
@@ -494,6 +512,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         z = xy
         R = sig[:, None, None] ** 2 * np.eye(2)
         if speed is not None and use_velocity:
+            assert course is not None  # given together with `speed` (checked above)
             c = np.deg2rad(course)
             along = np.stack([np.sin(c), np.cos(c)], axis=1)
             cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
