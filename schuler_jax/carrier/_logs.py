@@ -155,6 +155,7 @@ class VoyageLog:
 
     def place(self, i: int) -> str:
         """Where sample `i` is in the source file ("line 12", "point 7")."""
+        assert self.places is not None  # a tuple once built (`__post_init__`)
         return self.places[i]
 
     def recorded_track(self, earth=None):
@@ -177,6 +178,7 @@ _RANGES = {
 
 
 def _check_values(log: VoyageLog):
+    assert log.places is not None  # a tuple once built (`__post_init__`)
     for name, (ok, allowed) in _RANGES.items():
         a = getattr(log, name)
         if a is None:
@@ -502,14 +504,13 @@ def read_gpx(path, *, max_gap: float | None = 10.0) -> VoyageLog:
         places = tuple(f"point {i} (line {n + 1})" for i, n in enumerate(lines))
     else:
         places = tuple(f"point {i}" for i in range(len(points)))
+    times: list[dt.datetime] = []
     for p, place in zip(points, places, strict=True):
         if p.time is None:
             raise LogFormatError(source, place, "track point without <time>.")
         if p.latitude is None or p.longitude is None:
             raise LogFormatError(source, place, "track point without lat/lon.")
-    times = [
-        p.time.replace(tzinfo=_UTC) if p.time.tzinfo is None else p.time for p in points
-    ]
+        times.append(p.time.replace(tzinfo=_UTC) if p.time.tzinfo is None else p.time)
     secs = np.array([(t - times[0]).total_seconds() for t in times])
     _check_times(secs, places, source, max_gap)
     return VoyageLog(
@@ -746,8 +747,9 @@ def read_nmea(
     get = lambda f: _all_or_none(f, [getattr(e, f) for e in epochs], places, source)
     return VoyageLog(
         times=secs,
-        lat=[e.lat for e in epochs],
-        lon=[e.lon for e in epochs],
+        # A missing position (None) becomes NaN, which the log rejects.
+        lat=np.array([e.lat for e in epochs], dtype=np.float64),
+        lon=np.array([e.lon for e in epochs], dtype=np.float64),
         **{f: (get(f) if f in optional else None) for f in _OPTIONAL},
         start=t0 if (date is not None or any(e.date for e in epochs)) else None,
         source=source,
@@ -761,29 +763,33 @@ def _fill_dates(epochs: list[_Epoch], date: dt.date | None) -> list[dt.datetime]
     day = dt.timedelta(days=1)
     half = dt.timedelta(hours=12)
 
-    def stamp(d, tod):
+    def stamp(d: dt.date, tod: dt.time) -> dt.datetime:
         return dt.datetime.combine(d, tod.replace(tzinfo=None), tzinfo=_UTC)
 
-    dated = [i for i, e in enumerate(epochs) if e.date is not None]
-    if not dated:
+    given = {
+        i: stamp(e.date, e.tod) for i, e in enumerate(epochs) if e.date is not None
+    }
+    if not given:
         anchor_date = date if date is not None else dt.date(1970, 1, 1)
         out = [stamp(anchor_date, epochs[0].tod)]
         for e in epochs[1:]:
             s = stamp(out[-1].date(), e.tod)
             out.append(s + day if s < out[-1] - half else s)
         return out
-    out: list[dt.datetime | None] = [None] * len(epochs)
-    for i in dated:
-        out[i] = stamp(epochs[i].date, epochs[i].tod)
-    first = dated[0]
+    first = min(given)
+    out = [given[first]]
     for i in range(first + 1, len(epochs)):  # forward from the previous fix
-        if out[i] is None:
-            s = stamp(out[i - 1].date(), epochs[i].tod)
-            out[i] = s + day if s < out[i - 1] - half else s
-    for i in range(first - 1, -1, -1):  # leading fixes, backward
-        s = stamp(out[i + 1].date(), epochs[i].tod)
-        out[i] = s - day if s > out[i + 1] + half else s
-    return out
+        s = given.get(i)
+        if s is None:
+            s = stamp(out[-1].date(), epochs[i].tod)
+            s = s + day if s < out[-1] - half else s
+        out.append(s)
+    lead: list[dt.datetime] = []  # leading fixes, backward from the first dated
+    for i in range(first - 1, -1, -1):
+        nxt = lead[-1] if lead else out[0]
+        s = stamp(nxt.date(), epochs[i].tod)
+        lead.append(s - day if s > nxt + half else s)
+    return lead[::-1] + out
 
 
 __all__ = [
