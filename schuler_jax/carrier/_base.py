@@ -339,7 +339,7 @@ class AbstractEarthFixedMotion(AbstractMotion):
     \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$ (no autodiff)."""
 
     @abc.abstractmethod
-    def _fixed(self, t):
+    def _fixed(self, t: ScalarLike) -> tuple[Vector3, Vector3, Vector3]:
         """Earth-fixed $p$, $\\dot p$, $\\ddot p$ at time `t` [m, m/s, m/s^2]."""
 
     def position(self, t: ScalarLike) -> Vector3:
