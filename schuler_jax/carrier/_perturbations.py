@@ -16,6 +16,7 @@ from .._validate import as_float, as_scalar, check
 from ._base import AbstractEarthFixedMotion, AbstractMotion, AtRest
 from ._courses import Course, SpeedChange, Turn, _exp_map
 from ._earth import Earth
+from ._spectrum import MultiSine
 
 
 def _multisine_arrays(amplitude, period, phase, amp_name, unit):
@@ -221,7 +222,7 @@ class GeographicDisturbance(AbstractPerturbation):
     """
 
     frame = "geographic"
-    multisine: eqx.Module
+    multisine: MultiSine
 
     def offset(self, t):
         x = self.multisine.displacement(t)
@@ -368,7 +369,7 @@ class DisturbedRest(AbstractEarthFixedMotion):
 
     lat_deg: Array
     lon_deg: Array
-    multisine: eqx.Module
+    multisine: MultiSine
     earth: Earth
 
     def __init__(self, lat, multisine, lon=0.0, earth: Earth | None = None):
