@@ -43,7 +43,7 @@ def plot_cone(
     if magnify is None:
         peak = float(np.max(np.abs(d))) if d.size else 0.0
         magnify = 0.5 / peak if peak > 0 else 1.0
-    x, y = magnify * d.real, magnify * d.imag
+    x, y = magnify * np.real(d), magnify * np.imag(d)
     # Height: the vertical component of e, to second order 1 - |d|^2/2.
     z = np.asarray(np.sum(np.asarray(sol.e) * np.asarray(sol.n), axis=-1))
     ax.plot(x, y, z, color=color, lw=0.8)
