@@ -411,7 +411,7 @@ class MultiSine(eqx.Module):
 
 
 def realise_lines(
-    spectrum: AbstractSpectrum,
+    spectrum: MixedSpectrum,
     key,
     n_lines: int = 256,
     random_amplitudes: bool = True,
@@ -428,7 +428,7 @@ def realise_lines(
 
     **Arguments:**
 
-    - `spectrum`: an `AbstractSpectrum` with `bands` (e.g. `MixedSpectrum`).
+    - `spectrum`: a spectrum of named `bands`, a `MixedSpectrum`.
     - `key`: a `jax.random` key.
     - `n_lines`: lines per band and sense.
     - `random_amplitudes`: Gaussian amplitudes (default) or fixed ones.
@@ -460,7 +460,7 @@ def realise_lines(
 
 
 def realise(
-    spectrum: AbstractSpectrum,
+    spectrum: MixedSpectrum,
     key,
     times: Array,
     n_lines: int = 256,

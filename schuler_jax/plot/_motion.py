@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..carrier import AbstractMotion, AbstractSpectrum
+from ..carrier import AbstractMotion, MixedSpectrum
 
 # Module level, so repeated plots of the same kind of motion compile once.
 _horizontal_many = jax.jit(jax.vmap(lambda m, t: m.horizontal(t), (None, 0)))
@@ -54,13 +54,14 @@ def plot_track(motions, times, labels=None, ax=None):
     return ax
 
 
-def plot_spectrum(spectrum: AbstractSpectrum, n: int = 400, ax=None):
+def plot_spectrum(spectrum: MixedSpectrum, n: int = 400, ax=None):
     """Two-sided circular acceleration PSD on log-log axes, both senses of
     polarisation (W > 0 anticlockwise, W < 0 clockwise) against |W|.
 
     **Arguments:**
 
-    - `spectrum`: an `AbstractSpectrum`.
+    - `spectrum`: a spectrum of named `bands`, a `MixedSpectrum` (each band's
+        support sets the plotted range and carries its name).
     - `n`: points per band.
     - `ax`: matplotlib axes (default: a new figure).
 
