@@ -47,7 +47,7 @@ def plot_track(motions, times, labels=None, ax=None):
     ax.set_ylabel("latitude [deg N]")
     ax.set_title("Track of the suspension point (start: dot)")
     # Equal ground distances at the mean latitude.
-    lat_mean = float(np.mean([ln.get_ydata().mean() for ln in ax.lines]))
+    lat_mean = float(np.mean([np.asarray(ln.get_ydata()).mean() for ln in ax.lines]))
     ax.set_aspect(1 / max(np.cos(np.deg2rad(lat_mean)), 1e-3), adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend()
