@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..carrier import AbstractMotion, AbstractSpectrum
+from ..carrier import AbstractMotion, MixedSpectrum
 
 # Module level, so repeated plots of the same kind of motion compile once.
 _horizontal_many = jax.jit(jax.vmap(lambda m, t: m.horizontal(t), (None, 0)))
@@ -47,20 +47,21 @@ def plot_track(motions, times, labels=None, ax=None):
     ax.set_ylabel("latitude [deg N]")
     ax.set_title("Track of the suspension point (start: dot)")
     # Equal ground distances at the mean latitude.
-    lat_mean = float(np.mean([ln.get_ydata().mean() for ln in ax.lines]))
+    lat_mean = float(np.mean([np.asarray(ln.get_ydata()).mean() for ln in ax.lines]))
     ax.set_aspect(1 / max(np.cos(np.deg2rad(lat_mean)), 1e-3), adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend()
     return ax
 
 
-def plot_spectrum(spectrum: AbstractSpectrum, n: int = 400, ax=None):
+def plot_spectrum(spectrum: MixedSpectrum, n: int = 400, ax=None):
     """Two-sided circular acceleration PSD on log-log axes, both senses of
     polarisation (W > 0 anticlockwise, W < 0 clockwise) against |W|.
 
     **Arguments:**
 
-    - `spectrum`: an `AbstractSpectrum`.
+    - `spectrum`: a spectrum of named `bands`, a `MixedSpectrum` (each band's
+        support sets the plotted range and carries its name).
     - `n`: points per band.
     - `ax`: matplotlib axes (default: a new figure).
 
