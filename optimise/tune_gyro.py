@@ -351,10 +351,9 @@ def main(argv=None) -> int:
 
 
 def _save(fig, path):
-    # Atomic: render to a temp name in the same folder, then rename.
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    os.replace(tmp, path)
+    sj.atomic_write(
+        path, lambda f: fig.savefig(f, format="png", dpi=130, bbox_inches="tight")
+    )
 
 
 def figures(args, objective, space, base, best, schuler, path, earth):

@@ -62,6 +62,7 @@ from .design import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,
     acceleration_deviation as acceleration_deviation,
+    atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,
     band_mean_squares as band_mean_squares,
     horizon_kernel as horizon_kernel,

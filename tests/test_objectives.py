@@ -234,6 +234,29 @@ def test_atomic_json_never_half_written(tmp_path):
     assert os.listdir(tmp_path) == ["r.json"]
 
 
+def test_atomic_write_follows_the_umask_and_leaves_no_temporary(tmp_path):
+    old = os.umask(0o027)
+    try:
+        sj.atomic_write(tmp_path / "a.bin", b"first")
+        atomic_write_json(tmp_path / "r.json", {"ok": 1})
+        sj.atomic_write(tmp_path / "t.txt", lambda f: f.write(b"from a writer"))
+    finally:
+        os.umask(old)
+    for name in ("a.bin", "r.json", "t.txt"):
+        assert os.stat(tmp_path / name).st_mode & 0o777 == 0o640, name
+    assert (tmp_path / "t.txt").read_bytes() == b"from a writer"
+
+    def interrupted(f):
+        f.write(b"half")
+        raise KeyboardInterrupt
+
+    for target in ("a.bin", "new.bin"):
+        with pytest.raises(KeyboardInterrupt):
+            sj.atomic_write(tmp_path / target, interrupted)
+    assert (tmp_path / "a.bin").read_bytes() == b"first"
+    assert sorted(os.listdir(tmp_path)) == ["a.bin", "r.json", "t.txt"]
+
+
 def test_main_job_runs_and_writes_results(tmp_path):
     out = tmp_path / "run"
     cmd = [

@@ -2,6 +2,11 @@
 optimisation loop and vectorised parameter studies.
 """
 
+from ._io import (
+    atomic_write as atomic_write,
+    atomic_write_json as atomic_write_json,
+    write_netcdf as write_netcdf,
+)
 from ._objectives import (
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
@@ -12,7 +17,6 @@ from ._objectives import (
 from ._optimise import (
     LogObjective as LogObjective,
     OptimisationResult as OptimisationResult,
-    atomic_write_json as atomic_write_json,
     optimise as optimise,
 )
 from ._study import (
@@ -22,7 +26,6 @@ from ._study import (
     nonlinear_time_domain as nonlinear_time_domain,
     run_study as run_study,
     velocity_error as velocity_error,
-    write_netcdf as write_netcdf,
 )
 from ._time_objectives import (
     TimeObjective as TimeObjective,

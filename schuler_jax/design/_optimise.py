@@ -10,7 +10,6 @@ import hashlib
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Callable
 
 import equinox as eqx
@@ -20,6 +19,7 @@ import numpy as np
 import optax
 
 from .._x64 import ensure_x64
+from ._io import atomic_write, atomic_write_json
 
 
 class OptimisationResult(eqx.Module):
@@ -59,28 +59,6 @@ def _lbfgs():
 @functools.cache
 def _adam(learning_rate, steps):
     return optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=1e-4))
-
-
-def _atomic_write_bytes(path: str, data: bytes) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def atomic_write_json(path: str, obj) -> None:
-    """Write JSON to `path` atomically (temp file in the same folder + rename):
-    an interruption leaves the old file or none, never a half-written one."""
-    _atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
 def _strong(x):
@@ -218,7 +196,7 @@ def optimise(
                 buf,
                 (theta, state, jnp.asarray(path), jnp.asarray(values), jnp.asarray(k)),
             )
-            _atomic_write_bytes(checkpoint, buf.getvalue())
+            atomic_write(checkpoint, buf.getvalue())
             atomic_write_json(checkpoint + ".json", {"key": key, "step": k})
 
         bar = None
@@ -267,7 +245,6 @@ def optimise(
 __all__ = [
     "LogObjective",
     "OptimisationResult",
-    "atomic_write_json",
     "make_optimiser",
     "optimise",
 ]

@@ -15,7 +15,6 @@ this module is the one place where it is batched.
 
 import math
 import os
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 
 import diffrax
@@ -862,39 +861,6 @@ def _check_base(base, metrics) -> dict:
     return dict(base)
 
 
-def write_netcdf(ds, path) -> str:
-    """Write a study's dataset to netCDF (netCDF3 via scipy) atomically: into a
-    temporary file in the same folder, then `os.replace`, so an interrupted
-    write leaves no partial file at `path`.
-
-    **Arguments:**
-
-    - `ds`: an `xarray.Dataset` (e.g. from `run_study`).
-    - `path`: the target file (its folder is created).
-
-    **Returns:** the path written.
-    """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".nc")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            # netCDF3 bytes from scipy's writer (no netCDF-C library needed).
-            f.write(bytes(ds.to_netcdf(engine="scipy")))
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 __all__ = [
     "Metric",
     "acceleration_deviation",
@@ -902,5 +868,4 @@ __all__ = [
     "nonlinear_time_domain",
     "run_study",
     "velocity_error",
-    "write_netcdf",
 ]
