@@ -50,9 +50,7 @@ from schuler_jax import (  # noqa: E402  # noqa: E402  # noqa: E402
 )
 
 ARCSEC = math.pi / (180 * 3600)
-_bands = eqx.filter_jit(lambda objective, design: objective.bands(design))
-_rms = eqx.filter_jit(lambda objective, design: objective.rms(design))
-# A TimeObjective gives J and its terms from the same simulations (one compile).
+# J and its terms from one computation (for a TimeObjective, one compile).
 _evaluate = eqx.filter_jit(lambda objective, design: objective.evaluate(design))
 
 
@@ -232,13 +230,9 @@ def time_objective(args, spectrum):
 
 def describe(name, design, objective, earth):
     md = sj.modes(design, earth)
-    if hasattr(objective, "evaluate"):
-        J, terms = _evaluate(objective, design)
-        bands = {k: float(jnp.sqrt(v[0])) for k, v in terms.items()}
-        total = float(jnp.sqrt(J))
-    else:
-        bands = {k: float(jnp.sqrt(v)) for k, v in _bands(objective, design).items()}
-        total = float(_rms(objective, design))
+    J, terms = _evaluate(objective, design)
+    bands = {k: float(jnp.sqrt(v)) for k, v in terms.items()}
+    total = float(jnp.sqrt(J))
     return {
         "design": name,
         "z_M_m": float(design.z_M),

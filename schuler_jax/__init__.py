@@ -54,6 +54,7 @@ from .carrier import (
     ship_scenario as ship_scenario,
 )
 from .design import (
+    AbstractObjective as AbstractObjective,
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
     LogObjective as LogObjective,

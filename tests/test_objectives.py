@@ -257,6 +257,31 @@ def test_atomic_write_follows_the_umask_and_leaves_no_temporary(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["a.bin", "r.json", "t.txt"]
 
 
+def test_both_objectives_share_one_interface(spectrum):
+    obj = FrequencyObjective(spectrum, {"manoeuvre": 2.0, "roll": 1.0})
+    d = gyro()
+    J, terms = jax.jit(lambda d: obj.evaluate(d))(d)
+    assert set(terms) == set(spectrum.bands)  # unweighted, every band
+    bands = obj.bands(d)
+    for k in terms:
+        np.testing.assert_allclose(terms[k], bands[k], rtol=1e-14)
+    np.testing.assert_allclose(J, 2 * terms["manoeuvre"] + terms["roll"], rtol=1e-14)
+    np.testing.assert_allclose(obj(d), J, rtol=1e-14)
+    np.testing.assert_allclose(obj.rms(d), np.sqrt(J), rtol=1e-14)
+    for cls in (FrequencyObjective, sj.TimeObjective):
+        assert issubclass(cls, sj.AbstractObjective)
+        # Leaves implement the abstract method only (equinox: override only
+        # what is abstract).
+        assert "evaluate" in vars(cls)
+        assert not {"__call__", "rms"} & set(vars(cls))
+
+    class NoEvaluate(sj.AbstractObjective):
+        pass
+
+    with pytest.raises(TypeError):
+        NoEvaluate()
+
+
 def test_main_job_runs_and_writes_results(tmp_path):
     out = tmp_path / "run"
     cmd = [

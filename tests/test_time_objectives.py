@@ -197,7 +197,7 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     d = slow_gyro()
     obj = objective("linear", window=(0.0, 7 * T))
     (_, terms), _ = _value_and_grad(x0(), obj)
-    ms_time = float(terms["swell"][0])
+    ms_time = float(terms["swell"])
 
     ls = lines()
     w1, w2, c1, c2 = (complex(x) for x in modal_coefficients(d))
@@ -224,6 +224,18 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     # And so the time-domain mean square itself is the frequency-domain one
     # within the statistical error (cross terms included: 1/T wide lines).
     assert abs(ms_time - expected) < 4 * sigma + 0.01 * exact
+
+
+def test_evaluate_gives_J_and_its_terms(linear_problem):
+    # The objective's terms [rad^2]: the scenario's mean square and, as it
+    # has a peak weight (0.5), its squared soft peak; J is their weighted sum.
+    assert isinstance(linear_problem, sj.AbstractObjective)
+    (J, terms), _ = _value_and_grad(x0(), linear_problem)
+    assert set(terms) == {"swell", "swell_peak"}
+    np.testing.assert_allclose(
+        J, terms["swell"] + 0.5 * terms["swell_peak"], rtol=1e-14
+    )
+    assert 0 < float(terms["swell"]) <= float(terms["swell_peak"])
 
 
 def test_jit_and_vmap_over_designs(linear_problem):

@@ -1,7 +1,9 @@
-"""Design: frequency- and time-domain objectives, design spaces, the optax
-optimisation loop and vectorised parameter studies.
+"""Design: frequency- and time-domain objectives behind one interface, design
+spaces, the optax optimisation loop, vectorised parameter studies and atomic
+writers of results.
 """
 
+from ._base import AbstractObjective as AbstractObjective
 from ._io import (
     atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,

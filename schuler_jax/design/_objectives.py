@@ -33,9 +33,15 @@ import jax.numpy as jnp
 from .._custom_types import Scalar, ScalarLike
 from .._validate import check, is_concrete, positive
 from .._x64 import ensure_x64
-from ..carrier._earth import Earth, default_earth
-from ..gyro._closed_forms import fast_gyro_tuning, modes
-from ..gyro._design import GyroPendulum
+from ..carrier import Earth
+from ..carrier._earth import default_earth
+from ..gyro import (
+    GyroPendulum,
+    band_acceleration_variances,
+    fast_gyro_tuning,
+    modes,
+)
+from ._base import AbstractObjective
 
 # Default memory of four hours: about three Schuler periods.
 DEFAULT_HORIZON = 4 * 3600.0
@@ -110,8 +116,6 @@ def band_mean_squares(
     """
     ensure_x64()
     if horizon is None:
-        from ..gyro._linear import band_acceleration_variances
-
         return band_acceleration_variances(design, spectrum, earth, n=n)
     w1, w2, _, _ = modal_coefficients(design, earth)
     T = jnp.asarray(horizon, dtype=jnp.float64)
@@ -173,9 +177,10 @@ def pole_graded_nodes(band, poles, horizon, n: int = 64):
     return jnp.concatenate(Ws), jnp.concatenate(ws)
 
 
-class FrequencyObjective(eqx.Module):
+class FrequencyObjective(AbstractObjective):
     """Weighted mean-square acceleration-induced deviation under a mixed
-    spectrum, $J = \\sum_b w_b \\overline{|a|^2}_b$ [rad^2] (see `band_mean_squares`).
+    spectrum, $J = \\sum_b w_b \\overline{|a|^2}_b$ [rad^2] (see
+    `band_mean_squares`).
 
     **Arguments:**
 
@@ -186,8 +191,9 @@ class FrequencyObjective(eqx.Module):
     - `n`: quadrature nodes per panel (static).
     - `earth`: the Earth (default `Earth()`).
 
-    Calling it on a design returns $J$; `bands(design)` the per-band mean
-    squares; `rms(design)` $\\sqrt{J}$ [rad].
+    Calling it on a design returns $J$; `evaluate(design)` gives $J$ and the
+    per-band mean squares, `bands(design)` these alone; `rms(design)`
+    $\\sqrt{J}$ [rad] (`AbstractObjective`).
     """
 
     spectrum: eqx.Module
@@ -244,13 +250,11 @@ class FrequencyObjective(eqx.Module):
             design, self.spectrum, self.earth, horizon=self.horizon, n=self.n
         )
 
-    def __call__(self, design: GyroPendulum) -> Scalar:
+    def evaluate(self, design: GyroPendulum) -> tuple[Scalar, dict[str, Scalar]]:
+        """`(J, bands(design))`: $J$ [rad^2] and the mean square per band."""
         b = self.bands(design)
-        return sum((self.weights[k] * v for k, v in b.items()), jnp.zeros(()))
-
-    def rms(self, design: GyroPendulum) -> Scalar:
-        """$\\sqrt{J}$ [rad]."""
-        return jnp.sqrt(self(design))
+        J = sum((self.weights[k] * v for k, v in b.items()), jnp.zeros(()))
+        return J, b
 
 
 # --- design spaces: optimise positive quantities through their logarithm ----

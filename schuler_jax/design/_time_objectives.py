@@ -73,6 +73,7 @@ from ..carrier._perturbations import (
 )
 from ..gyro._closed_forms import stiffness
 from ..gyro._design import GyroPendulum
+from ._base import AbstractObjective
 
 MODELS = ("linear", "nonlinear")
 GRADIENTS = ("forward", "reverse")
@@ -244,7 +245,7 @@ def _no_energy_reason(motion) -> str | None:
     return None
 
 
-class TimeObjective(eqx.Module):
+class TimeObjective(AbstractObjective):
     """Weighted mean squares and soft peaks of the acceleration-induced deviation
     over time-domain scenarios,
     $J = \\sum_s [w_s\\,\\overline{|a|^2}_s + u_s P_{p,s}^2]$ [rad^2]
@@ -281,8 +282,10 @@ class TimeObjective(eqx.Module):
         are not available. "reverse": reverse mode through
         `diffrax.RecursiveCheckpointAdjoint`, with respect to anything.
 
-    Calling it on a design returns $J$; `rms(design)` gives $\\sqrt{J}$ [rad];
-    `terms(design)` the unweighted mean square and soft peak of each scenario;
+    Calling it on a design returns $J$; `evaluate(design)` $J$ and its terms
+    from the same simulations; `rms(design)` $\\sqrt{J}$ [rad]
+    (`AbstractObjective`); `terms(design)` the unweighted mean square and soft
+    peak of each scenario;
     `bands(design)` the unweighted mean squares (as `FrequencyObjective.bands`;
     `terms` and `bands` are differentiable in reverse mode, whatever
     `gradient`). `J` is differentiable (see `gradient`), and jit- and
@@ -430,29 +433,25 @@ class TimeObjective(eqx.Module):
         """Unweighted mean square per scenario [rad^2]."""
         return {k: v[0] for k, v in self.terms(design).items()}
 
-    def __call__(self, design: GyroPendulum) -> Scalar:
-        return self.evaluate(design)[0]
-
-    def evaluate(
-        self, design: GyroPendulum
-    ) -> tuple[Scalar, dict[str, tuple[Scalar, Scalar]]]:
-        """`(J, terms(design))` from the same simulations. $J$ is differentiable
-        as `gradient` says; the terms are auxiliary output (with
-        `gradient="forward"`, differentiating them raises: use `terms`)."""
+    def evaluate(self, design: GyroPendulum) -> tuple[Scalar, dict[str, Scalar]]:
+        """`(J, terms)` from the same simulations: $J$ [rad^2], and dict name ->
+        unweighted mean square of each scenario with a nonzero weight, and
+        `<name>_peak` -> squared soft peak of each with a nonzero peak weight
+        [rad^2]. $J$ is differentiable as `gradient` says; the terms are
+        auxiliary output (with `gradient="forward"`, differentiating them
+        raises: use `terms(design)`)."""
         if self.gradient == "forward":
             return _forward_mode_evaluate(design, self)
         return self._evaluate(design, forward_mode=False)
 
     def _evaluate(self, design: GyroPendulum, *, forward_mode: bool):
-        terms = self.terms(design, forward_mode=forward_mode)
-        J = jnp.zeros(())
-        for k, (ms, peak) in terms.items():
+        J, out = jnp.zeros(()), {}
+        for k, (ms, peak) in self.terms(design, forward_mode=forward_mode).items():
             J = J + self.weights[k] * ms + self.peak_weights[k] * peak**2
-        return J, terms
-
-    def rms(self, design: GyroPendulum) -> Scalar:
-        """$\\sqrt{J}$ [rad]."""
-        return jnp.sqrt(self(design))
+            out[k] = ms
+            if self.peak_weights[k] > 0:
+                out[f"{k}_peak"] = peak**2
+        return J, out
 
 
 @eqx.filter_custom_vjp
