@@ -55,6 +55,7 @@ from .carrier import (
 )
 from .design import (
     AbstractObjective as AbstractObjective,
+    Constraint as Constraint,
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
     LogObjective as LogObjective,
@@ -66,6 +67,7 @@ from .design import (
     atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,
     band_mean_squares as band_mean_squares,
+    constraints_of as constraints_of,
     horizon_kernel as horizon_kernel,
     linear_time_domain as linear_time_domain,
     modal_coefficients as modal_coefficients,

@@ -7,6 +7,7 @@ import sys
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import pytest
 
 import schuler_jax as sj
@@ -108,3 +109,86 @@ def test_float32_mode_is_refused_with_instructions():
     ).stdout
     assert out.startswith("REFUSED")
     assert "jax_enable_x64" in out
+
+
+# --- constraints: stated once, read by the study ---------------------------
+
+# (class, field) -> a call building the class with the field at a value (by
+# default an allowed one): the constraints of the class must allow exactly
+# what its constructor allows.
+_BUILD = {
+    ("GyroPendulum", "m"): lambda v: sj.GyroPendulum(**{**GOOD, "m": v}),
+    ("GyroPendulum", "A"): lambda v: sj.GyroPendulum(**{**GOOD, "A": v}),
+    ("GyroPendulum", "C"): lambda v=1e-3: sj.GyroPendulum(**{**GOOD, "C": v}),
+    ("Earth", "R"): lambda v: sj.Earth(R=v),
+    ("Earth", "g"): lambda v: sj.Earth(g=v),
+    ("AtRest", "lat_deg"): lambda v: sj.AtRest(v),
+    ("Course", "speed"): lambda v: sj.Course(45.0, speed=v),
+    ("GreatCircleCourse", "lat_deg"): lambda v: sj.GreatCircleCourse(v),
+    ("Turn", "rate"): lambda v: sj.Turn(0.0, 90.0, rate=v),
+    ("SpeedChange", "duration"): lambda v: sj.SpeedChange(0.0, 1.0, v),
+    ("LogNormalBand", "width"): lambda v: sj.LogNormalBand(0.1, 10.0, width=v),
+    ("WaveBand", "gamma"): lambda v: sj.WaveBand(0.1, gamma=v),
+    ("WaveBand", "asymmetry"): lambda v: sj.WaveBand(0.1, asymmetry=v),
+    ("Roll", "period"): lambda v: sj.Roll(1.0, v),
+    ("Heave", "amplitude"): lambda v: sj.Heave(v, 5.0),
+}
+
+
+@pytest.mark.parametrize(
+    "cls_name, field", list(_BUILD), ids=[".".join(k) for k in _BUILD]
+)
+def test_constraints_allow_what_the_constructor_allows(cls_name, field):
+    build = _BUILD[(cls_name, field)]
+    cs = sj.constraints_of(getattr(sj, cls_name))
+    c = cs[field]
+    obj = build() if field == "C" else build(1.0)
+    ends = [x for x in (c.low, c.high) if isinstance(x, float) and np.isfinite(x)]
+    if isinstance(c.high, str):  # C in [0, 2 A]
+        ends.append(float(c.bounds(obj)[1]))
+    assert ends, c
+    for end in ends:
+        for v in (end - 1e-9 * max(1.0, abs(end)), end, end + 1e-9 * max(1, abs(end))):
+            change = {field: np.float64(v)}
+            allowed = all(bool(jnp.all(o.holds(obj, change))) for o in cs.values())
+            try:
+                build(v)
+                built = True
+            except ValueError:
+                built = False
+            assert allowed == built, (c, v)
+    assert not bool(cs[field].holds(obj, {field: np.float64(np.nan)}))
+
+
+def test_constraints_of_reads_the_class_attribute():
+    class Rod(eqx.Module):
+        L: jax.Array
+        k: jax.Array
+        __constraints__ = {
+            "L": ("m", "(0, 10]", "length"),
+            "k": ("N/m", "[0.5 L, inf)", "stiffness, at least half the length"),
+        }
+
+    rod = Rod(jnp.asarray(2.0), jnp.asarray(1.5))
+    cs = sj.constraints_of(rod)
+    assert cs == sj.constraints_of(Rod)
+    L, k = cs["L"], cs["k"]
+    assert isinstance(L, sj.Constraint)
+    assert (L.unit, L.low, L.high, L.low_inclusive, L.high_inclusive) == (
+        "m",
+        0.0,
+        10.0,
+        False,
+        True,
+    )
+    assert L.range == "(0, 10] m" and k.interval == "[0.5 L, inf)"
+    assert [float(b) for b in k.bounds(rod)] == [1.0, np.inf]
+    assert bool(k.holds(rod)) and not bool(k.holds(rod, {"L": np.float64(4.0)}))
+    assert sj.constraints_of(sj.GyroPendulum(**GOOD))["H0"].unit == "kg m^2/s"
+
+    class Bad(eqx.Module):
+        x: jax.Array
+        __constraints__ = {"x": ("m", "0 < x < 1", "")}
+
+    with pytest.raises(ValueError, match=r"`Bad.__constraints__\['x'\]`"):
+        sj.constraints_of(Bad)

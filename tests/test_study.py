@@ -14,6 +14,7 @@ import xarray as xr
 
 import schuler_jax as sj
 from schuler_jax import (
+    Metric,
     acceleration_deviation,
     linear_time_domain,
     run_study,
@@ -310,6 +311,24 @@ class _Counting:
         ({"design.z_M": [[1e-4]]}, {}, r"must be 1-D"),
         ({"design.m": [1.0, -2.0]}, {}, r"axis `design.m`: value -2"),
         ({"spectrum.bands.roll.rms": [-0.1]}, {}, r"outside the allowed range"),
+        # The messages name the parameter, the value and the range that the
+        # parameter's class states (`constraints_of`).
+        (
+            {"design.m": [1.0, -2.0]},
+            {},
+            r"value -2 is outside the allowed range \(0, inf\) kg of `GyroPendulum.m`",
+        ),
+        (
+            {"spectrum.bands.roll.gamma": [3.3, 0.5]},
+            {},
+            r"value 0.5 is outside the allowed range \[1, inf\) of `WaveBand.gamma`",
+        ),
+        (
+            {"design.A": [4e-3, 5e-4]},
+            {},
+            r"axis `design.A`: value 0.0005 is not allowed: `GyroPendulum.C` = "
+            r"0.0015 must lie in \[0, 2 A\] kg m\^2 .*, which is \[0, 0.001\]",
+        ),
         (
             {"design.z_M": [1e-4], "design.H0": [1, 2]},
             {"mode": "points"},
@@ -345,3 +364,36 @@ def test_bad_base_refused(freq_base, design):
         )
     with pytest.raises(ValueError, match=r"needs `base\['motion'\]`"):
         run_study(velocity_error(), freq_base, {"design.z_M": [1e-4]}, progress=False)
+
+
+def test_combined_axes_that_break_a_constraint_are_masked(design):
+    # Each value alone is allowed with the base design (C = 1.5e-3, A = 4e-3),
+    # but A = 1e-3 with C = 6e-3 breaks C <= 2 A: that point fails, the
+    # others are computed.
+    m = Metric(lambda s: {"k": sj.stiffness(s["design"])}, units="N m")
+    ds = run_study(
+        m,
+        {"design": design},
+        {"design.A": [1e-3, 4e-3], "design.C": [1.5e-3, 6e-3]},
+        progress=False,
+    )
+    np.testing.assert_array_equal(ds["failed"].values, [[False, True], [False, False]])
+    assert ds["design.C"].attrs["units"] == "kg m^2"
+
+
+def test_a_class_that_states_its_constraints_is_checked_by_them(design):
+    class SmallWorld(sj.Earth):
+        __constraints__ = {
+            **sj.constraints_of(sj.Earth),
+            "g": ("m/s^2", "(0, 2]", "surface gravity of a small world"),
+        }
+
+    base = {"design": design, "motion": sj.AtRest(45.0, earth=SmallWorld(g=1.0))}
+    m = _Counting()
+    with pytest.raises(
+        ValueError,
+        match=r"axis `motion.earth.g`: value 3 is outside the allowed range "
+        r"\(0, 2\] m/s\^2 of `SmallWorld.g` \(surface gravity of a small world\)",
+    ):
+        run_study(m, base, {"motion.earth.g": [1.0, 3.0]}, progress=False)
+    assert m.calls == 0

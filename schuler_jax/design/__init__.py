@@ -1,13 +1,21 @@
 """Design: frequency- and time-domain objectives behind one interface, design
-spaces, the optax optimisation loop, vectorised parameter studies and atomic
-writers of results.
+spaces, the optax optimisation loop, vectorised parameter studies, the
+constraints of parameter fields, and atomic writers of results.
 """
 
 from ._base import AbstractObjective as AbstractObjective
+from ._constraints import Constraint as Constraint, constraints_of as constraints_of
 from ._io import (
     atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,
     write_netcdf as write_netcdf,
+)
+from ._metrics import (
+    Metric as Metric,
+    acceleration_deviation as acceleration_deviation,
+    linear_time_domain as linear_time_domain,
+    nonlinear_time_domain as nonlinear_time_domain,
+    velocity_error as velocity_error,
 )
 from ._objectives import (
     DesignSpace as DesignSpace,
@@ -21,14 +29,7 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )
-from ._study import (
-    Metric as Metric,
-    acceleration_deviation as acceleration_deviation,
-    linear_time_domain as linear_time_domain,
-    nonlinear_time_domain as nonlinear_time_domain,
-    run_study as run_study,
-    velocity_error as velocity_error,
-)
+from ._study import run_study as run_study
 from ._time_objectives import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,
