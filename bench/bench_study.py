@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
 from schuler_jax import (  # noqa: E402
-    acceleration_deviation,
+    frequency_domain,
     linear_time_domain,
     nonlinear_time_domain,
     run_study,
@@ -71,7 +71,7 @@ def devices_table(n_freq, n_time, window):
     """Run in the 8-device subprocess: points/s on 1, 2, 8 devices."""
     rows = []
     for kind, metric, n in (
-        ("frequency", acceleration_deviation(), n_freq),
+        ("frequency", frequency_domain(), n_freq),
         ("linear", linear_time_domain(t1=window), n_time),
     ):
         for nd in (1, 2, 8):
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
         return 0
 
     metrics = {
-        "frequency": acceleration_deviation(),
+        "frequency": frequency_domain(),
         "linear": linear_time_domain(t1=args.window),
         "nonlinear": nonlinear_time_domain(t1=args.window),
     }

@@ -5,7 +5,7 @@ Default study, no arguments needed:
 1. RMS acceleration-induced deviation of the floated gyro vertical over a
    log grid of (z_M, H0) around the Schuler (nu = 2) tuning curve, under the
    default ship spectrum (frequency domain, per band and total), the mean
-   square over a 4 h memory from a quasi-steady start (`band_mean_squares`):
+   square over a 4 h memory from a quasi-steady start (`horizon_mean_squares`):
    finite and smooth where a design's pole lies inside a band, where the
    stationary variance of the undamped model is infinite;
 2. the velocity (Earth-rate and speed) error |i H0 v/(R k)| of the tuned
@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax import acceleration_deviation, run_study, velocity_error, write_netcdf  # noqa: E402
+from schuler_jax import frequency_domain, run_study, velocity_error, write_netcdf  # noqa: E402
 
 
 def schuler_curve(design, H0):
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
     H0 = np.geomspace(0.25, 25.0, args.n_h0)
     z_M = np.geomspace(5e-6, 5e-3, args.n_zm)
     dev = run_study(
-        acceleration_deviation(),
+        frequency_domain(),
         {"design": tuned, "spectrum": sj.default_ship_spectrum()},
         {"design.z_M": z_M, "design.H0": H0},
         chunk_size=args.chunk_size,

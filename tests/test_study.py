@@ -397,3 +397,9 @@ def test_a_class_that_states_its_constraints_is_checked_by_them(design):
     ):
         run_study(m, base, {"motion.earth.g": [1.0, 3.0]}, progress=False)
     assert m.calls == 0
+
+
+def test_old_names_are_the_new_ones():
+    assert sj.acceleration_deviation is sj.frequency_domain
+    assert sj.band_mean_squares is sj.horizon_mean_squares
+    assert acceleration_deviation().name == "frequency_domain"

@@ -217,7 +217,7 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     assert ms_time == pytest.approx(exact, rel=0.01)
 
     per_line = horizon_kernel(d, ls.W, T) * jnp.abs(ls.c) ** 2
-    expected = float(sj.band_mean_squares(d, BAND, horizon=T)["swell"])
+    expected = float(sj.horizon_mean_squares(d, BAND, horizon=T)["swell"])
     sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
     assert abs(float(jnp.sum(per_line)) - expected) < 4 * sigma
     assert sigma < 0.5 * expected  # the comparison has teeth

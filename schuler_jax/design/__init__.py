@@ -13,6 +13,7 @@ from ._io import (
 from ._metrics import (
     Metric as Metric,
     acceleration_deviation as acceleration_deviation,
+    frequency_domain as frequency_domain,
     linear_time_domain as linear_time_domain,
     nonlinear_time_domain as nonlinear_time_domain,
     velocity_error as velocity_error,
@@ -22,6 +23,7 @@ from ._objectives import (
     FrequencyObjective as FrequencyObjective,
     band_mean_squares as band_mean_squares,
     horizon_kernel as horizon_kernel,
+    horizon_mean_squares as horizon_mean_squares,
     modal_coefficients as modal_coefficients,
 )
 from ._optimise import (

@@ -23,7 +23,7 @@ from ..gyro import (
     simulate_linear,
     simulate_nonlinear,
 )
-from ._objectives import DEFAULT_HORIZON, band_mean_squares
+from ._objectives import DEFAULT_HORIZON, horizon_mean_squares
 
 
 class Metric:
@@ -98,12 +98,10 @@ def _stable_or_fallback(design: GyroPendulum, ok) -> GyroPendulum:
     )
 
 
-def acceleration_deviation(
-    n: int = 32, horizon: float | None = DEFAULT_HORIZON
-) -> Metric:
+def frequency_domain(n: int = 32, horizon: float | None = DEFAULT_HORIZON) -> Metric:
     """Frequency-domain metric: RMS acceleration-induced deviation under the
     scenario's spectrum, per band and in total (Magnus (1966), the
-    acceleration terms of (24)), from `band_mean_squares`: the mean square over
+    acceleration terms of (24)), from `horizon_mean_squares`: the mean square over
     an exponential memory of `horizon` $T$ from the quasi-steady start, with the
     free nutation and precession that the forcing excites.
 
@@ -133,7 +131,7 @@ def acceleration_deviation(
 
     def fn(s):
         design, earth = s["design"], _earth_of(s)
-        var = band_mean_squares(design, s["spectrum"], earth, horizon=horizon, n=n)
+        var = horizon_mean_squares(design, s["spectrum"], earth, horizon=horizon, n=n)
         out = {f"acc_rms_{k}": jnp.sqrt(v) for k, v in var.items()}
         out["acc_rms"] = jnp.sqrt(sum(var.values(), jnp.zeros(())))
         out["failed"] = ~modes(design, earth).stable
@@ -142,11 +140,15 @@ def acceleration_deviation(
     memory = "stationary" if horizon is None else f"{horizon / 3600:g} h memory"
     return Metric(
         fn,
-        name="acceleration_deviation",
+        name="frequency_domain",
         units="rad",
         requires=("design", "spectrum"),
         description=f"RMS acceleration-induced deviation (frequency domain, {memory})",
     )
+
+
+# The name before `frequency_domain` (it reads like `acceleration_variance`).
+acceleration_deviation = frequency_domain
 
 
 def velocity_error(t0: float = 0.0) -> Metric:
@@ -281,6 +283,7 @@ def nonlinear_time_domain(
 __all__ = [
     "Metric",
     "acceleration_deviation",
+    "frequency_domain",
     "linear_time_domain",
     "nonlinear_time_domain",
     "velocity_error",

@@ -90,7 +90,7 @@ def horizon_kernel(design: GyroPendulum, W, horizon: ScalarLike, earth=None):
     return c1**2 * k11 + c2**2 * k22 + 2 * c1 * c2 * k12
 
 
-def band_mean_squares(
+def horizon_mean_squares(
     design: GyroPendulum,
     spectrum,
     earth: Earth | None = None,
@@ -125,6 +125,10 @@ def band_mean_squares(
         S = band.psd(W)
         out[name] = jnp.sum(w * S * horizon_kernel(design, W, T, earth))
     return out
+
+
+# The name before `horizon_mean_squares` (the integral of `horizon_kernel`).
+band_mean_squares = horizon_mean_squares
 
 
 # Breakpoints around a pole, in units of 1/T: the kernel varies on the scale
@@ -180,7 +184,7 @@ def pole_graded_nodes(band, poles, horizon, n: int = 64):
 class FrequencyObjective(AbstractObjective):
     """Weighted mean-square acceleration-induced deviation under a mixed
     spectrum, $J = \\sum_b w_b \\overline{|a|^2}_b$ [rad^2] (see
-    `band_mean_squares`).
+    `horizon_mean_squares`).
 
     **Arguments:**
 
@@ -246,7 +250,7 @@ class FrequencyObjective(AbstractObjective):
 
     def bands(self, design: GyroPendulum) -> dict[str, Scalar]:
         """Mean square per band [rad^2] (unweighted)."""
-        return band_mean_squares(
+        return horizon_mean_squares(
             design, self.spectrum, self.earth, horizon=self.horizon, n=self.n
         )
 
@@ -398,6 +402,7 @@ __all__ = [
     "FrequencyObjective",
     "band_mean_squares",
     "horizon_kernel",
+    "horizon_mean_squares",
     "modal_coefficients",
     "pole_graded_nodes",
 ]

@@ -9,7 +9,7 @@ acceleration-induced deviation $a(t)$ = `LinearSolution.acceleration_term`,
 which includes the free nutation and precession that the forcing itself
 excites (the model is undamped: they never die out). This is the same $a$ as
 in `FrequencyObjective`; with the exponential window below the time-domain mean
-square of a realisation is, in expectation, `band_mean_squares` with the same
+square of a realisation is, in expectation, `horizon_mean_squares` with the same
 horizon.
 
 **Nonlinear model.** Eq. (8) has no split into velocity and acceleration
