@@ -5,7 +5,7 @@ that the class needs no import from here:
 
     __constraints__ = {
         "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
-        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia (rigid body)"),
+        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
     }
 
 field name -> (unit, interval, description). An interval is written as in
@@ -263,12 +263,12 @@ def unit_of(obj, field: str) -> str | None:
 
 # The constraints of the package's own classes, mirroring their constructors,
 # until each class states them as `__constraints__` (then its entry goes).
-_LAT = ("deg", "[-90, 90]", "geocentric latitude, argument `lat`")
-_LON = ("deg", "(-inf, inf)", "longitude, argument `lon`")
+_LAT = ("deg", "[-90, 90]", "geocentric latitude, `lat`")
+_LON = ("deg", "(-inf, inf)", "longitude, `lon`")
 _COURSE = {
-    "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, argument `lat`"),
-    "lon_deg": ("deg", "(-inf, inf)", "start longitude, argument `lon`"),
-    "heading_deg": ("deg", "(-inf, inf)", "initial heading, clockwise from North"),
+    "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
+    "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
+    "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
     "speed": ("m/s", "[0, inf)", "initial speed over ground"),
     "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
     "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
@@ -286,11 +286,7 @@ _PENDING: dict[type, dict] = {
     GyroPendulum: {
         "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
         "A": ("kg m^2", "(0, inf)", "transverse moment of inertia about A"),
-        "C": (
-            "kg m^2",
-            "[0, 2 A]",
-            "axial moment of inertia, at most 2 A for a rigid body",
-        ),
+        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
         "z_M": ("m", "(-inf, inf)", "centre of mass below the suspension point"),
         "H0": ("kg m^2/s", "(-inf, inf)", "axial angular momentum"),
     },
