@@ -68,6 +68,9 @@ from .design import (
     atomic_write_json as atomic_write_json,
     band_mean_squares as band_mean_squares,
     constraints_of as constraints_of,
+    default_time_objective as default_time_objective,
+    default_time_scenarios as default_time_scenarios,
+    design_summary as design_summary,
     frequency_domain as frequency_domain,
     horizon_kernel as horizon_kernel,
     horizon_mean_squares as horizon_mean_squares,
@@ -75,9 +78,12 @@ from .design import (
     modal_coefficients as modal_coefficients,
     nonlinear_quasi_steady_state as nonlinear_quasi_steady_state,
     nonlinear_time_domain as nonlinear_time_domain,
+    objective_landscape as objective_landscape,
+    objective_metric as objective_metric,
     optimise as optimise,
     run_study as run_study,
     soft_peak as soft_peak,
+    summary_table as summary_table,
     velocity_error as velocity_error,
     write_netcdf as write_netcdf,
 )
@@ -136,8 +142,11 @@ from .plot import (
     plot_cone as plot_cone,
     plot_deviation as plot_deviation,
     plot_deviations as plot_deviations,
+    plot_landscape as plot_landscape,
     plot_spectrum as plot_spectrum,
     plot_track as plot_track,
+    plot_tuning_curves as plot_tuning_curves,
+    save_figure as save_figure,
 )
 
 __version__ = importlib.metadata.version("schuler-jax")

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import textwrap
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -397,6 +398,32 @@ def test_a_class_that_states_its_constraints_is_checked_by_them(design):
     ):
         run_study(m, base, {"motion.earth.g": [1.0, 3.0]}, progress=False)
     assert m.calls == 0
+
+
+def test_objective_landscape_is_the_objective_on_a_grid(design):
+    spectrum = sj.default_ship_spectrum()
+    objective = sj.FrequencyObjective(spectrum)
+    ds = sj.objective_landscape(objective, design, (1.0, 4.0), n=3)
+    assert ds["objective_rms"].dims == ("design.z_M", "design.H0")
+    assert ds["objective_rms"].attrs["units"] == "rad"
+    z, h = np.meshgrid(ds["design.z_M"], ds["design.H0"], indexing="ij")
+
+    @jax.jit
+    @jax.vmap
+    def one(z, h):
+        d = eqx.tree_at(lambda d: (d.z_M, d.H0), design, (z, h))
+        return objective.rms(d), sj.tuning(d).z_M_nu2
+
+    rms, z_nu2 = one(jnp.asarray(z.ravel()), jnp.asarray(h.ravel()))
+    # vmapped in chunks vs vmapped at once: reductions vectorised differently.
+    np.testing.assert_allclose(
+        ds["objective_rms"].values.ravel(), rms, rtol=1e-12, atol=0
+    )
+    np.testing.assert_allclose(ds["z_M_nu2"], np.asarray(z_nu2)[:3], rtol=1e-13)
+    bands = sum(ds[f"objective_rms_{b}"] ** 2 for b in spectrum.bands)
+    np.testing.assert_allclose(ds["objective_rms"] ** 2, bands, rtol=1e-12)
+    # z_M spans a third of the smallest to 3x the largest nu = 2 tuning.
+    assert ds["design.z_M"][0] * 3 == pytest.approx(float(ds["z_M_nu2"].min()))
 
 
 def test_old_names_are_the_new_ones():

@@ -238,6 +238,29 @@ def test_evaluate_gives_J_and_its_terms(linear_problem):
     assert 0 < float(terms["swell"]) <= float(terms["swell_peak"])
 
 
+def test_default_time_scenarios():
+    spectrum = sj.default_ship_spectrum()
+    scenarios = sj.default_time_scenarios(20.0, seed=3, spectrum=spectrum)
+    assert set(scenarios) == {"manoeuvre", "roll"}
+    for s in scenarios.values():
+        assert s.n == 201 and float(s.t_end) == 20.0 and s.reference is not None
+    lines = scenarios["roll"].motion.multisine
+    assert 0 < lines.W.size < 32 and float(jnp.max(jnp.abs(lines.W))) <= 12.0
+    again = sj.default_time_scenarios(20.0, seed=3, spectrum=spectrum)
+    assert eqx.tree_equal(again, scenarios)
+    obj = sj.default_time_objective("linear", span=20.0, seed=3)
+    assert obj.model == "linear" and obj.dt == 0.05 and obj.max_steps == 416
+    assert eqx.tree_equal(obj.scenarios, scenarios)
+    with pytest.raises(ValueError, match="`span` must be > 0 s"):
+        sj.default_time_scenarios(0.0)
+    with pytest.raises(ValueError, match="no `roll` band"):
+        sj.default_time_scenarios(
+            20.0, spectrum=sj.MixedSpectrum({"swell": spectrum.bands["roll"]})
+        )
+    with pytest.raises(ValueError, match="`model` must be one of"):
+        sj.default_time_objective("linear-time")
+
+
 def test_jit_and_vmap_over_designs(linear_problem):
     base = x0()
     X = base[None, :] * jnp.array([[0.5, 1.0], [1.0, 1.0], [3.0, 1.0], [1.0, 1.5]] * 2)

@@ -10,12 +10,14 @@ from ._io import (
     atomic_write_json as atomic_write_json,
     write_netcdf as write_netcdf,
 )
+from ._landscape import objective_landscape as objective_landscape
 from ._metrics import (
     Metric as Metric,
     acceleration_deviation as acceleration_deviation,
     frequency_domain as frequency_domain,
     linear_time_domain as linear_time_domain,
     nonlinear_time_domain as nonlinear_time_domain,
+    objective_metric as objective_metric,
     velocity_error as velocity_error,
 )
 from ._objectives import (
@@ -31,7 +33,12 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )
+from ._scenarios import (
+    default_time_objective as default_time_objective,
+    default_time_scenarios as default_time_scenarios,
+)
 from ._study import run_study as run_study
+from ._summary import design_summary as design_summary, summary_table as summary_table
 from ._time_objectives import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,

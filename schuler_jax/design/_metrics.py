@@ -5,7 +5,7 @@ A *scenario* is a dict pytree, any subset of
 `{"design": GyroPendulum, "spectrum": MixedSpectrum, "motion": AbstractMotion,
 "earth": Earth}`. The built-in metrics measure the acceleration-induced
 deviation three ways (the frequency domain of (17), and (17) and (8) in the
-time domain), or the velocity error of (24).
+time domain), the velocity error of (24), or any `AbstractObjective`.
 """
 
 import math
@@ -23,6 +23,7 @@ from ..gyro import (
     simulate_linear,
     simulate_nonlinear,
 )
+from ._base import AbstractObjective
 from ._objectives import DEFAULT_HORIZON, horizon_mean_squares
 
 
@@ -280,11 +281,51 @@ def nonlinear_time_domain(
     )
 
 
+def objective_metric(objective: AbstractObjective, name: str = "objective") -> Metric:
+    """A design objective as a metric: $\\sqrt{J}$ and the root of each of its
+    terms (`AbstractObjective.evaluate`), e.g. to map a `FrequencyObjective`
+    over $(z_M, H_0)$ with `run_study`.
+
+    **Arguments:**
+
+    - `objective`: an `AbstractObjective` (`FrequencyObjective`,
+        `TimeObjective`), evaluated on `scenario["design"]`; its own spectrum,
+        scenarios and Earth are used, not the scenario's.
+    - `name`: the prefix of the outputs and the metric's label.
+
+    **Returns:** a `Metric` with outputs `<name>_rms` ($\\sqrt{J}$) and
+    `<name>_rms_<term>` for each term [rad]; failed where the design is
+    unstable on the scenario's Earth (`scenario["earth"]`, default `Earth()`)
+    or a value is not finite. Needs `design`.
+    """
+    if not isinstance(objective, AbstractObjective):
+        raise ValueError(
+            f"`objective` must be an AbstractObjective, got {type(objective).__name__}."
+        )
+
+    def fn(s):
+        design = s["design"]
+        J, terms = objective.evaluate(design)
+        out = {f"{name}_rms_{k}": jnp.sqrt(v) for k, v in terms.items()}
+        out[f"{name}_rms"] = jnp.sqrt(J)
+        out["failed"] = ~modes(design, _earth_of(s)).stable
+        return out
+
+    return Metric(
+        fn,
+        name=name,
+        units="rad",
+        requires=("design",),
+        description=f"root of the design objective {type(objective).__name__}",
+    )
+
+
 __all__ = [
     "Metric",
     "acceleration_deviation",
     "frequency_domain",
     "linear_time_domain",
     "nonlinear_time_domain",
+    "objective_metric",
     "velocity_error",
 ]

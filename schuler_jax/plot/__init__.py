@@ -2,6 +2,10 @@
 nutation cones, tracks and spectra. Each returns the matplotlib Axes.
 """
 
+from ._design import (
+    plot_landscape as plot_landscape,
+    plot_tuning_curves as plot_tuning_curves,
+)
 from ._linear import (
     plot_bode as plot_bode,
     plot_deviation as plot_deviation,
@@ -12,3 +16,4 @@ from ._nonlinear import (
     plot_cone as plot_cone,
     plot_deviations as plot_deviations,
 )
+from ._save import save_figure as save_figure
