@@ -64,8 +64,7 @@ def plot_deviation(ds, design, path):
     axes[0, 0].legend(loc="lower right", fontsize=8)
     fig.suptitle("Acceleration-induced deviation, default ship spectrum (4 h memory)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    sj.save_figure(fig, path, dpi=120, close=True)
 
 
 def plot_velocity(ds, path):
@@ -87,8 +86,7 @@ def plot_velocity(ds, path):
         title="Earth-rate and speed error of the Schuler-tuned gyro",
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    sj.save_figure(fig, path, dpi=120, close=True)
 
 
 def main(argv=None) -> int:
