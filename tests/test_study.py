@@ -401,7 +401,8 @@ def test_a_class_that_states_its_constraints_is_checked_by_them(design):
 
 
 def test_objective_landscape_is_the_objective_on_a_grid(design):
-    spectrum = sj.default_ship_spectrum()
+    ship = sj.default_ship_spectrum()
+    spectrum = sj.MixedSpectrum({b: ship.bands[b] for b in ("manoeuvre", "roll")})
     objective = sj.FrequencyObjective(spectrum)
     ds = sj.objective_landscape(objective, design, (1.0, 4.0), n=3)
     assert ds["objective_rms"].dims == ("design.z_M", "design.H0")

@@ -246,8 +246,7 @@ def test_default_time_scenarios():
         assert s.n == 201 and float(s.t_end) == 20.0 and s.reference is not None
     lines = scenarios["roll"].motion.multisine
     assert 0 < lines.W.size < 32 and float(jnp.max(jnp.abs(lines.W))) <= 12.0
-    again = sj.default_time_scenarios(20.0, seed=3, spectrum=spectrum)
-    assert eqx.tree_equal(again, scenarios)
+    # The same seed, the same scenarios (the objective builds its own).
     obj = sj.default_time_objective("linear", span=20.0, seed=3)
     assert obj.model == "linear" and obj.dt == 0.05 and obj.max_steps == 416
     assert eqx.tree_equal(obj.scenarios, scenarios)
