@@ -68,6 +68,8 @@ from .carrier import (
     specific_force as specific_force,
 )
 from .design import (
+    AbstractObjective as AbstractObjective,
+    Constraint as Constraint,
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
     LogObjective as LogObjective,
@@ -76,15 +78,25 @@ from .design import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,
     acceleration_deviation as acceleration_deviation,
+    atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,
     band_mean_squares as band_mean_squares,
+    constraints_of as constraints_of,
+    default_time_objective as default_time_objective,
+    default_time_scenarios as default_time_scenarios,
+    design_summary as design_summary,
+    frequency_domain as frequency_domain,
     horizon_kernel as horizon_kernel,
+    horizon_mean_squares as horizon_mean_squares,
     linear_time_domain as linear_time_domain,
     modal_coefficients as modal_coefficients,
     nonlinear_time_domain as nonlinear_time_domain,
+    objective_landscape as objective_landscape,
+    objective_metric as objective_metric,
     optimise as optimise,
     run_study as run_study,
     soft_peak as soft_peak,
+    summary_table as summary_table,
     velocity_error as velocity_error,
     write_netcdf as write_netcdf,
 )
@@ -147,8 +159,11 @@ from .plot import (
     plot_cone as plot_cone,
     plot_deviation as plot_deviation,
     plot_deviations as plot_deviations,
+    plot_landscape as plot_landscape,
     plot_spectrum as plot_spectrum,
     plot_track as plot_track,
+    plot_tuning_curves as plot_tuning_curves,
+    save_figure as save_figure,
 )
 
 __version__ = importlib.metadata.version("schuler-jax")

@@ -197,7 +197,7 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     d = slow_gyro()
     obj = objective("linear", window=(0.0, 7 * T))
     (_, terms), _ = _value_and_grad(x0(), obj)
-    ms_time = float(terms["swell"][0])
+    ms_time = float(terms["swell"])
 
     ls = lines()
     w1, w2, c1, c2 = (complex(x) for x in modal_coefficients(d))
@@ -217,13 +217,47 @@ def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     assert ms_time == pytest.approx(exact, rel=0.01)
 
     per_line = horizon_kernel(d, ls.W, T) * jnp.abs(ls.c) ** 2
-    expected = float(sj.band_mean_squares(d, BAND, horizon=T)["swell"])
+    expected = float(sj.horizon_mean_squares(d, BAND, horizon=T)["swell"])
     sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
     assert abs(float(jnp.sum(per_line)) - expected) < 4 * sigma
     assert sigma < 0.5 * expected  # the comparison has teeth
     # And so the time-domain mean square itself is the frequency-domain one
     # within the statistical error (cross terms included: 1/T wide lines).
     assert abs(ms_time - expected) < 4 * sigma + 0.01 * exact
+
+
+def test_evaluate_gives_J_and_its_terms(linear_problem):
+    # The objective's terms [rad^2]: the scenario's mean square and, as it
+    # has a peak weight (0.5), its squared soft peak; J is their weighted sum.
+    assert isinstance(linear_problem, sj.AbstractObjective)
+    (J, terms), _ = _value_and_grad(x0(), linear_problem)
+    assert set(terms) == {"swell", "swell_peak"}
+    np.testing.assert_allclose(
+        J, terms["swell"] + 0.5 * terms["swell_peak"], rtol=1e-14
+    )
+    assert 0 < float(terms["swell"]) <= float(terms["swell_peak"])
+
+
+def test_default_time_scenarios():
+    spectrum = sj.default_ship_spectrum()
+    scenarios = sj.default_time_scenarios(20.0, seed=3, spectrum=spectrum)
+    assert set(scenarios) == {"manoeuvre", "roll"}
+    for s in scenarios.values():
+        assert s.n == 201 and float(s.t_end) == 20.0 and s.reference is not None
+    lines = scenarios["roll"].motion.multisine
+    assert 0 < lines.W.size < 32 and float(jnp.max(jnp.abs(lines.W))) <= 12.0
+    # The same seed, the same scenarios (the objective builds its own).
+    obj = sj.default_time_objective("linear", span=20.0, seed=3)
+    assert obj.model == "linear" and obj.dt == 0.05 and obj.max_steps == 416
+    assert eqx.tree_equal(obj.scenarios, scenarios)
+    with pytest.raises(ValueError, match="`span` must be > 0 s"):
+        sj.default_time_scenarios(0.0)
+    with pytest.raises(ValueError, match="no `roll` band"):
+        sj.default_time_scenarios(
+            20.0, spectrum=sj.MixedSpectrum({"swell": spectrum.bands["roll"]})
+        )
+    with pytest.raises(ValueError, match="`model` must be one of"):
+        sj.default_time_objective("linear-time")
 
 
 def test_jit_and_vmap_over_designs(linear_problem):

@@ -120,6 +120,15 @@ def _pole_guard(value, rho2, what: str):
 ArrayLikeC = Array | complex | float
 
 
+def is_zero(x) -> bool:
+    """Whether `x` is concretely all zeros (False for traced values: a check
+    that cannot tell gives the benefit of the doubt)."""
+    try:
+        return not bool(jnp.any(jnp.asarray(x) != 0))
+    except jax.errors.ConcretizationTypeError:
+        return False
+
+
 class HorizontalKinematics(eqx.Module):
     """Horizontal kinematics of A for the linear model, Magnus (1966) eq. (17).
 
@@ -207,6 +216,13 @@ class AbstractMotion(eqx.Module):
         safe = jnp.where(rho2 > 0, rho2, 1.0)
         w = nn[2] * (nn[0] * dn[1] - nn[1] * dn[0]) / safe
         return _pole_guard(w, rho2, "twist")
+
+    def undisturbed_reason(self) -> str | None:
+        """Why this motion carries no disturbance at all (no manoeuvre, no
+        perturbation), or None: it does, or cannot tell (traced values, or a
+        motion type that does not say). Objectives use it to refuse a scenario
+        with nothing to optimise."""
+        return None
 
     def _psi_breakpoints(self) -> Array:
         """Times [s] where a profile of the motion is not analytic (quadrature
@@ -298,6 +314,9 @@ class AtRest(AbstractMotion):
         lon = jnp.deg2rad(self.lon_deg) + self.earth.Omega * t
         a = self.earth.Omega**2 * self.earth.R * jnp.cos(lat)
         return jnp.stack([-a * jnp.cos(lon), -a * jnp.sin(lon), jnp.zeros_like(a)])
+
+    def undisturbed_reason(self) -> str | None:
+        return "at rest (no manoeuvre, no perturbation)"
 
     def twist(self, t: ScalarLike) -> Scalar:
         return (

@@ -9,7 +9,13 @@ import jax.numpy as jnp
 from .._custom_types import Array, Scalar, ScalarLike, Vector3
 from .._frames import east_north, geocentric_unit, rot_z
 from .._validate import check, finite, positive
-from ._base import AbstractEarthFixedMotion, AbstractMotion, _integral, _latitude
+from ._base import (
+    AbstractEarthFixedMotion,
+    AbstractMotion,
+    _integral,
+    _latitude,
+    is_zero,
+)
 from ._earth import Earth, default_earth
 
 
@@ -259,6 +265,11 @@ class Course(AbstractMotion):
             ]
         )
 
+    def undisturbed_reason(self) -> str | None:
+        if is_zero(self.sc_delta) and is_zero(self.turn_angle):
+            return "a Course without speed changes or turns"
+        return None
+
     def _psi_breakpoints(self) -> Array:
         return self._breakpoints()
 
@@ -427,6 +438,11 @@ class GreatCircleCourse(AbstractEarthFixedMotion):
     def forward(self, t: ScalarLike) -> Vector3:
         t = jnp.asarray(t, dtype=float)
         return rot_z(self.earth.Omega * t, self._axes(t)[1])
+
+    def undisturbed_reason(self) -> str | None:
+        if is_zero(self.sc_delta):
+            return "a GreatCircleCourse without speed changes"
+        return None
 
     def _psi_breakpoints(self) -> Array:
         return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])

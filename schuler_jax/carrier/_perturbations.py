@@ -13,7 +13,7 @@ from jaxtyping import Array
 from .._custom_types import Scalar, ScalarLike, Vector3
 from .._frames import east_north, geocentric_unit, latlon, wrap
 from .._validate import as_float, as_scalar, check
-from ._base import AbstractEarthFixedMotion, AbstractMotion, AtRest
+from ._base import AbstractEarthFixedMotion, AbstractMotion, AtRest, is_zero
 from ._courses import Course, SpeedChange, Turn, _exp_map
 from ._earth import Earth
 from ._spectrum import MultiSine
@@ -59,6 +59,11 @@ class AbstractPerturbation(eqx.Module):
     @abc.abstractmethod
     def offset(self, t: ScalarLike) -> Vector3:
         """Displacement of A [m] in the perturbation's `frame`."""
+
+    @abc.abstractmethod
+    def is_zero(self) -> bool:
+        """Whether the perturbation concretely moves nothing (all amplitudes
+        zero); False where it cannot tell (traced values)."""
 
 
 class AbstractRotation(AbstractPerturbation):
@@ -116,6 +121,9 @@ class Roll(AbstractRotation):
             amplitude, period, phase, lever
         )
 
+    def is_zero(self) -> bool:
+        return is_zero(self.amplitude)
+
     def offset(self, t):
         # Positive roll: port up (right-handed about forward).
         th = self.angle(t)
@@ -138,6 +146,9 @@ class Pitch(AbstractRotation):
         self.amplitude, self.period, self.phase, self.lever = _rotation_fields(
             amplitude, period, phase, lever
         )
+
+    def is_zero(self) -> bool:
+        return is_zero(self.amplitude)
 
     def offset(self, t):
         th = self.angle(t)
@@ -162,6 +173,9 @@ class Heave(AbstractPerturbation):
         self.amplitude, self.period, self.phase = _multisine_arrays(
             amplitude, period, phase, "amplitude", "m"
         )
+
+    def is_zero(self) -> bool:
+        return is_zero(self.amplitude)
 
     def offset(self, t):
         h = _sines(self.amplitude, self.period, self.phase, t)
@@ -205,6 +219,9 @@ class Vibration(AbstractPerturbation):
         )
         self.phase = check("phase", phase, jnp.all(jnp.isfinite(phase)), "real [rad]")
 
+    def is_zero(self) -> bool:
+        return is_zero(self.amplitude)
+
     def offset(self, t):
         s = jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
         return jnp.sum(self.amplitude * s[:, None], axis=0)
@@ -223,6 +240,9 @@ class GeographicDisturbance(AbstractPerturbation):
 
     frame = "geographic"
     multisine: MultiSine
+
+    def is_zero(self) -> bool:
+        return is_zero(self.multisine.c)
 
     def offset(self, t):
         x = self.multisine.displacement(t)
@@ -261,6 +281,12 @@ class Composite(AbstractMotion):
                 raise ValueError(f"`perturbations` must hold perturbations, got {p!r}.")
         self.carrier = carrier
         self.perturbations = perturbations
+
+    def undisturbed_reason(self) -> str | None:
+        inner = self.carrier.undisturbed_reason()
+        if inner is None or not all(p.is_zero() for p in self.perturbations):
+            return None
+        return inner + " with only zero-amplitude perturbations"
 
     @property
     def earth(self) -> Earth:
@@ -384,6 +410,11 @@ class DisturbedRest(AbstractEarthFixedMotion):
         with it)."""
         ms = self.multisine
         return eqx.tree_at(lambda m: m.multisine.c, self, jnp.zeros_like(ms.c))
+
+    def undisturbed_reason(self) -> str | None:
+        if is_zero(self.multisine.c):
+            return "a DisturbedRest whose multi-sine has only zero amplitudes"
+        return None
 
     def _fixed(self, t):
         lat, lon = jnp.deg2rad(self.lat_deg), jnp.deg2rad(self.lon_deg)

@@ -1,29 +1,44 @@
-"""Design: frequency- and time-domain objectives, design spaces, the optax
-optimisation loop and vectorised parameter studies.
+"""Design: frequency- and time-domain objectives behind one interface, design
+spaces, the optax optimisation loop, vectorised parameter studies, the
+constraints of parameter fields, and atomic writers of results.
 """
 
+from ._base import AbstractObjective as AbstractObjective
+from ._constraints import Constraint as Constraint, constraints_of as constraints_of
+from ._io import (
+    atomic_write as atomic_write,
+    atomic_write_json as atomic_write_json,
+    write_netcdf as write_netcdf,
+)
+from ._landscape import objective_landscape as objective_landscape
+from ._metrics import (
+    Metric as Metric,
+    acceleration_deviation as acceleration_deviation,
+    frequency_domain as frequency_domain,
+    linear_time_domain as linear_time_domain,
+    nonlinear_time_domain as nonlinear_time_domain,
+    objective_metric as objective_metric,
+    velocity_error as velocity_error,
+)
 from ._objectives import (
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
     band_mean_squares as band_mean_squares,
     horizon_kernel as horizon_kernel,
+    horizon_mean_squares as horizon_mean_squares,
     modal_coefficients as modal_coefficients,
 )
 from ._optimise import (
     LogObjective as LogObjective,
     OptimisationResult as OptimisationResult,
-    atomic_write_json as atomic_write_json,
     optimise as optimise,
 )
-from ._study import (
-    Metric as Metric,
-    acceleration_deviation as acceleration_deviation,
-    linear_time_domain as linear_time_domain,
-    nonlinear_time_domain as nonlinear_time_domain,
-    run_study as run_study,
-    velocity_error as velocity_error,
-    write_netcdf as write_netcdf,
+from ._scenarios import (
+    default_time_objective as default_time_objective,
+    default_time_scenarios as default_time_scenarios,
 )
+from ._study import run_study as run_study
+from ._summary import design_summary as design_summary, summary_table as summary_table
 from ._time_objectives import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,

@@ -34,7 +34,13 @@ from .._custom_types import Scalar, ScalarLike
 from .._validate import check, is_concrete, positive
 from .._x64 import ensure_x64
 from ..carrier import Earth, default_earth
-from ..gyro import GyroPendulum, fast_gyro_tuning, modes
+from ..gyro import (
+    GyroPendulum,
+    band_acceleration_variances,
+    fast_gyro_tuning,
+    modes,
+)
+from ._base import AbstractObjective
 
 # Default memory of four hours: about three Schuler periods.
 DEFAULT_HORIZON = 4 * 3600.0
@@ -83,7 +89,7 @@ def horizon_kernel(design: GyroPendulum, W, horizon: ScalarLike, earth=None):
     return c1**2 * k11 + c2**2 * k22 + 2 * c1 * c2 * k12
 
 
-def band_mean_squares(
+def horizon_mean_squares(
     design: GyroPendulum,
     spectrum,
     earth: Earth | None = None,
@@ -109,8 +115,6 @@ def band_mean_squares(
     """
     ensure_x64()
     if horizon is None:
-        from ..gyro import band_acceleration_variances
-
         return band_acceleration_variances(design, spectrum, earth, n=n)
     w1, w2, _, _ = modal_coefficients(design, earth)
     T = jnp.asarray(horizon, dtype=jnp.float64)
@@ -120,6 +124,10 @@ def band_mean_squares(
         S = band.psd(W)
         out[name] = jnp.sum(w * S * horizon_kernel(design, W, T, earth))
     return out
+
+
+# The name before `horizon_mean_squares` (the integral of `horizon_kernel`).
+band_mean_squares = horizon_mean_squares
 
 
 # Breakpoints around a pole, in units of 1/T: the kernel varies on the scale
@@ -172,9 +180,10 @@ def pole_graded_nodes(band, poles, horizon, n: int = 64):
     return jnp.concatenate(Ws), jnp.concatenate(ws)
 
 
-class FrequencyObjective(eqx.Module):
+class FrequencyObjective(AbstractObjective):
     """Weighted mean-square acceleration-induced deviation under a mixed
-    spectrum, $J = \\sum_b w_b \\overline{|a|^2}_b$ [rad^2] (see `band_mean_squares`).
+    spectrum, $J = \\sum_b w_b \\overline{|a|^2}_b$ [rad^2] (see
+    `horizon_mean_squares`).
 
     **Arguments:**
 
@@ -185,8 +194,9 @@ class FrequencyObjective(eqx.Module):
     - `n`: quadrature nodes per panel (static).
     - `earth`: the Earth (default `Earth()`).
 
-    Calling it on a design returns $J$; `bands(design)` the per-band mean
-    squares; `rms(design)` $\\sqrt{J}$ [rad].
+    Calling it on a design returns $J$; `evaluate(design)` gives $J$ and the
+    per-band mean squares, `bands(design)` these alone; `rms(design)`
+    $\\sqrt{J}$ [rad] (`AbstractObjective`).
     """
 
     spectrum: eqx.Module
@@ -239,17 +249,15 @@ class FrequencyObjective(eqx.Module):
 
     def bands(self, design: GyroPendulum) -> dict[str, Scalar]:
         """Mean square per band [rad^2] (unweighted)."""
-        return band_mean_squares(
+        return horizon_mean_squares(
             design, self.spectrum, self.earth, horizon=self.horizon, n=self.n
         )
 
-    def __call__(self, design: GyroPendulum) -> Scalar:
+    def evaluate(self, design: GyroPendulum) -> tuple[Scalar, dict[str, Scalar]]:
+        """`(J, bands(design))`: $J$ [rad^2] and the mean square per band."""
         b = self.bands(design)
-        return sum((self.weights[k] * v for k, v in b.items()), jnp.zeros(()))
-
-    def rms(self, design: GyroPendulum) -> Scalar:
-        """$\\sqrt{J}$ [rad]."""
-        return jnp.sqrt(self(design))
+        J = sum((self.weights[k] * v for k, v in b.items()), jnp.zeros(()))
+        return J, b
 
 
 # --- design spaces: optimise positive quantities through their logarithm ----
@@ -393,6 +401,7 @@ __all__ = [
     "FrequencyObjective",
     "band_mean_squares",
     "horizon_kernel",
+    "horizon_mean_squares",
     "modal_coefficients",
     "pole_graded_nodes",
 ]

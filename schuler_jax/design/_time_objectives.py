@@ -9,7 +9,7 @@ acceleration-induced deviation $a(t)$ = `LinearSolution.acceleration_term`,
 which includes the free nutation and precession that the forcing itself
 excites (the model is undamped: they never die out). This is the same $a$ as
 in `FrequencyObjective`; with the exponential window below the time-domain mean
-square of a realisation is, in expectation, `band_mean_squares` with the same
+square of a realisation is, in expectation, `horizon_mean_squares` with the same
 horizon.
 
 **Nonlinear model.** Eq. (8) has no split into velocity and acceleration
@@ -64,16 +64,9 @@ from .._custom_types import Scalar, ScalarLike
 from .._x64 import ensure_x64
 from ..carrier import (
     AbstractMotion,
-    AtRest,
-    Composite,
-    Course,
-    DisturbedRest,
-    GeographicDisturbance,
-    GreatCircleCourse,
-    Roll,
-    Vibration,
 )
-from ..gyro import GyroPendulum, stiffness
+from ..gyro import GyroPendulum
+from ._base import AbstractObjective
 
 MODELS = ("linear", "nonlinear")
 GRADIENTS = ("forward", "reverse")
@@ -204,48 +197,7 @@ class TimeScenario(eqx.Module):
         return w
 
 
-def _no_energy_reason(motion) -> str | None:
-    """Why `motion` carries no disturbance at all (eager, concrete values only),
-    or None. Unknown motion types are given the benefit of the doubt."""
-
-    def zero(x):
-        try:
-            return not bool(jnp.any(jnp.asarray(x) != 0))
-        except jax.errors.ConcretizationTypeError:
-            return False
-
-    if isinstance(motion, DisturbedRest):
-        if zero(motion.multisine.c):
-            return "a DisturbedRest whose multi-sine has only zero amplitudes"
-        return None
-    if isinstance(motion, AtRest):
-        return "at rest (no manoeuvre, no perturbation)"
-    if isinstance(motion, Course):
-        if zero(motion.sc_delta) and zero(motion.turn_angle):
-            return "a Course without speed changes or turns"
-        return None
-    if isinstance(motion, GreatCircleCourse):
-        if zero(motion.sc_delta):
-            return "a GreatCircleCourse without speed changes"
-        return None
-    if isinstance(motion, Composite):
-        inner = _no_energy_reason(motion.carrier)
-        for p in motion.perturbations:
-            if isinstance(p, GeographicDisturbance):
-                if not zero(p.multisine.c):
-                    return None
-            elif isinstance(p, Roll | Vibration):
-                if not zero(p.amplitude):
-                    return None
-            else:
-                return None
-        if inner is not None:
-            return inner + " with only zero-amplitude perturbations"
-        return None
-    return None
-
-
-class TimeObjective(eqx.Module):
+class TimeObjective(AbstractObjective):
     """Weighted mean squares and soft peaks of the acceleration-induced deviation
     over time-domain scenarios,
     $J = \\sum_s [w_s\\,\\overline{|a|^2}_s + u_s P_{p,s}^2]$ [rad^2]
@@ -282,8 +234,10 @@ class TimeObjective(eqx.Module):
         are not available. "reverse": reverse mode through
         `diffrax.RecursiveCheckpointAdjoint`, with respect to anything.
 
-    Calling it on a design returns $J$; `rms(design)` gives $\\sqrt{J}$ [rad];
-    `terms(design)` the unweighted mean square and soft peak of each scenario;
+    Calling it on a design returns $J$; `evaluate(design)` $J$ and its terms
+    from the same simulations; `rms(design)` $\\sqrt{J}$ [rad]
+    (`AbstractObjective`); `terms(design)` the unweighted mean square and soft
+    peak of each scenario;
     `bands(design)` the unweighted mean squares (as `FrequencyObjective.bands`;
     `terms` and `bands` are differentiable in reverse mode, whatever
     `gradient`). `J` is differentiable (see `gradient`), and jit- and
@@ -351,7 +305,7 @@ class TimeObjective(eqx.Module):
                 "nothing to optimise."
             )
         for k in used:
-            why = _no_energy_reason(scenarios[k].motion)
+            why = scenarios[k].motion.undisturbed_reason()
             if why is not None:
                 raise ValueError(
                     f"`scenarios[{k!r}]` carries no disturbance ({why}): its "
@@ -431,29 +385,25 @@ class TimeObjective(eqx.Module):
         """Unweighted mean square per scenario [rad^2]."""
         return {k: v[0] for k, v in self.terms(design).items()}
 
-    def __call__(self, design: GyroPendulum) -> Scalar:
-        return self.evaluate(design)[0]
-
-    def evaluate(
-        self, design: GyroPendulum
-    ) -> tuple[Scalar, dict[str, tuple[Scalar, Scalar]]]:
-        """`(J, terms(design))` from the same simulations. $J$ is differentiable
-        as `gradient` says; the terms are auxiliary output (with
-        `gradient="forward"`, differentiating them raises: use `terms`)."""
+    def evaluate(self, design: GyroPendulum) -> tuple[Scalar, dict[str, Scalar]]:
+        """`(J, terms)` from the same simulations: $J$ [rad^2], and dict name ->
+        unweighted mean square of each scenario with a nonzero weight, and
+        `<name>_peak` -> squared soft peak of each with a nonzero peak weight
+        [rad^2]. $J$ is differentiable as `gradient` says; the terms are
+        auxiliary output (with `gradient="forward"`, differentiating them
+        raises: use `terms(design)`)."""
         if self.gradient == "forward":
             return _forward_mode_evaluate(design, self)
         return self._evaluate(design, forward_mode=False)
 
     def _evaluate(self, design: GyroPendulum, *, forward_mode: bool):
-        terms = self.terms(design, forward_mode=forward_mode)
-        J = jnp.zeros(())
-        for k, (ms, peak) in terms.items():
+        J, out = jnp.zeros(()), {}
+        for k, (ms, peak) in self.terms(design, forward_mode=forward_mode).items():
             J = J + self.weights[k] * ms + self.peak_weights[k] * peak**2
-        return J, terms
-
-    def rms(self, design: GyroPendulum) -> Scalar:
-        """$\\sqrt{J}$ [rad]."""
-        return jnp.sqrt(self(design))
+            out[k] = ms
+            if self.peak_weights[k] > 0:
+                out[f"{k}_peak"] = peak**2
+        return J, out
 
 
 @eqx.filter_custom_vjp
@@ -570,11 +520,10 @@ def _nonlinear_acceleration_term(
 ) -> Array:
     """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
     samples, East + i North [rad]."""
-    from ..gyro import simulate_nonlinear
+    from ..gyro import nonlinear_quasi_steady_state, simulate_nonlinear, velocity_term
 
-    earth = motion.earth
-    from ..gyro import nonlinear_quasi_steady_state
-
+    # The default start of simulate_nonlinear is this quasi-steady state; given
+    # explicitly so that the objective's definition does not hang on a default.
     e0, edot0 = nonlinear_quasi_steady_state(design, motion, s.t0)
     ts = s.ts
     sol = simulate_nonlinear(
@@ -591,14 +540,13 @@ def _nonlinear_acceleration_term(
         edot0=edot0,
     )
     v = jax.vmap(motion.velocity)(ts)
-    v_e = jnp.sum(v * sol.east, axis=-1)
-    v_n = jnp.sum(v * sol.north, axis=-1)
-    kfac = design.H0 / (earth.R * stiffness(design, earth))
-    return sol.deviation - jax.lax.complex(-kfac * v_n, kfac * v_e)
+    v_en = jax.lax.complex(
+        jnp.sum(v * sol.east, axis=-1), jnp.sum(v * sol.north, axis=-1)
+    )
+    return sol.deviation - velocity_term(design, motion.earth, v_en)
 
 
 __all__ = [
-    "DisturbedRest",
     "TimeObjective",
     "TimeScenario",
     "soft_peak",
