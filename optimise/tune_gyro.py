@@ -77,8 +77,24 @@ def _pair(s, name):
     try:
         lo, hi = (float(x) for x in s.split(","))
     except ValueError:
-        raise SystemExit(f"--{name} must be 'lower,upper', got {s!r}") from None
+        raise ValueError(f"`--{name}` must be 'lower,upper', got {s!r}.") from None
     return lo, hi
+
+
+def check_args(args):
+    """Refuse options outside their range before any work, naming each."""
+    if args.steps < 1:
+        raise ValueError(f"`--steps` must be an integer >= 1, got {args.steps}.")
+    if not (math.isfinite(args.lr) and args.lr > 0):
+        raise ValueError(f"`--lr` must be finite and > 0, got {args.lr}.")
+    if not (math.isfinite(args.z0) and args.z0 > 0):
+        raise ValueError(f"`--z0` must be finite and > 0 m, got {args.z0}.")
+    if not args.no_figures and args.grid < 2:
+        raise ValueError(f"`--grid` must be an integer >= 2, got {args.grid}.")
+    if not (math.isfinite(args.horizon_h) and args.horizon_h > 0):
+        raise ValueError(
+            f"`--horizon-h` must be finite and > 0 h, got {args.horizon_h}."
+        )
 
 
 def build_problem(args):
@@ -96,7 +112,16 @@ def build_problem(args):
     weights = {b: 1.0 for b in names}
     for item in filter(None, args.weights.split(",")):
         k, _, v = item.partition("=")
-        weights[k.strip()] = float(v)
+        try:
+            w = float(v)
+        except ValueError:
+            w = math.nan
+        if k.strip() not in weights or not (math.isfinite(w) and w >= 0):
+            raise ValueError(
+                f"`--weights`: {item!r} must be 'band=weight' with a band of "
+                f"{names} and a finite weight >= 0."
+            )
+        weights[k.strip()] = w
     frequency = sj.FrequencyObjective(
         spectrum, weights, horizon=args.horizon_h * 3600.0
     )
@@ -123,24 +148,41 @@ def build_problem(args):
 
 
 def main(argv=None) -> int:
+    """Run the main job; errors and Ctrl-C end in one line on stderr (exit 2
+    and 130), never a traceback."""
     args = parse(argv)
+    try:
+        return run(args)
+    except (ValueError, FloatingPointError) as err:
+        print(f"tune_gyro: error: {err}", file=sys.stderr)
+        return 2
+    except sj.OptimisationInterrupted as stop:
+        print(
+            f"tune_gyro: interrupted; rerun the same command to resume from step "
+            f"{stop.step} ({stop.checkpoint})",
+            file=sys.stderr,
+        )
+        return 130
+    except KeyboardInterrupt:
+        print("tune_gyro: interrupted", file=sys.stderr)
+        return 130
+
+
+def run(args) -> int:
     t_start = time.time()
     if args.steps is None:
         args.steps = 40 if args.model == "linear" else 8
-    try:
-        landscape, objective, space, base = build_problem(args)
-    except ValueError as err:
-        print(f"tune_gyro: error: {err}", file=sys.stderr)
-        return 2
+    check_args(args)
+    # Before any work: the results must have somewhere to go.
+    sj.check_writable(args.out)
+    sj.remove_stale_temporaries(args.out)  # left only by a killed run
+    landscape, objective, space, base = build_problem(args)
     earth = space.earth
-    os.makedirs(args.out, exist_ok=True)
 
     # Optimise log-objective in log-parameters: the objective spans decades and
     # the Schuler valley is narrow; L-BFGS's curvature model follows it.
     loss = sj.LogObjective(objective, space)
     ckpt = os.path.join(args.out, "checkpoint.eqx")
-    if args.fresh and os.path.exists(ckpt):
-        os.remove(ckpt)
     config = {
         k: v
         for k, v in vars(args).items()
@@ -156,6 +198,7 @@ def main(argv=None) -> int:
         learning_rate=args.lr,
         checkpoint=ckpt,
         config=config,
+        fresh=args.fresh,
     )
     best = space.to_design(res.theta)
     path = jax.vmap(space.to_design)(res.path)

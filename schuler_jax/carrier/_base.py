@@ -287,6 +287,12 @@ class AtRest(AbstractMotion):
     throughout, including $\\psi = -\\Omega t \\sin(\\mathrm{lat})$.
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "lat_deg": ("deg", "[-90, 90]", "geocentric latitude, `lat`"),
+        "lon_deg": ("deg", "(-inf, inf)", "longitude, `lon`"),
+    }
+
     lat_deg: Scalar
     lon_deg: Scalar
     earth: Earth

@@ -73,6 +73,13 @@ class SpeedChange(eqx.Module):
         peaks at $1.875\\,\\Delta V/\\mathrm{duration}$ and is C^1 in time.
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "start": ("s", "(-inf, inf)", "time the change begins"),
+        "delta": ("m/s", "(-inf, inf)", "speed change"),
+        "duration": ("s", "(0, inf)", "time the change takes"),
+    }
+
     start: Scalar
     delta: Scalar
     duration: Scalar
@@ -99,6 +106,14 @@ class Turn(eqx.Module):
     $D = |\\mathrm{angle}|/r_0$, whose integral is exactly `angle`; the turn ends
     at $t_0 + D + \\tau$.
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "start": ("s", "(-inf, inf)", "time the rate starts to build up"),
+        "angle": ("deg", "(-inf, inf)", "total heading change"),
+        "rate": ("deg/s", "(0, inf)", "plateau turn rate"),
+        "ramp": ("s", "(0, inf)", "duration of the rate build-up and roll-out"),
+    }
 
     start: Scalar
     angle: Scalar
@@ -189,6 +204,21 @@ class Course(AbstractMotion):
     Through a pole the inertial kinematics stay regular; only the East/North
     quantities (`psi`, `horizontal`) fail there, with a message.
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
+        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
+        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
+        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
+        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
+        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
+        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
+        "turn_start": ("s", "(-inf, inf)", "start of each turn"),
+        "turn_angle": ("deg", "(-inf, inf)", "heading change of each turn"),
+        "turn_rate": ("deg/s", "(0, inf)", "plateau rate of each turn"),
+        "turn_ramp": ("s", "(0, inf)", "rate build-up time of each turn"),
+    }
 
     lat_deg: Scalar
     lon_deg: Scalar
@@ -362,6 +392,17 @@ class GreatCircleCourse(AbstractEarthFixedMotion):
     `reference` of a `TimeScenario`, simulated in one batch with it).
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
+        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
+        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
+        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
+        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
+        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
+        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
+    }
+
     lat_deg: Scalar
     lon_deg: Scalar
     heading_deg: Scalar
@@ -481,6 +522,17 @@ class RhumbLine(AbstractMotion):
     A rhumb line spirals into a pole and cannot pass it: evaluating at or past
     the time it reaches a pole fails with a message (never NaN).
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
+        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
+        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
+        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
+        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
+        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
+        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
+    }
 
     lat_deg: Scalar
     lon_deg: Scalar

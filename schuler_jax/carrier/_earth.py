@@ -27,6 +27,13 @@ class Earth(eqx.Module):
     The defaults reproduce Magnus (1966): $T_S = 2\\pi\\sqrt{R/g} = 84.39$ min.
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "R": ("m", "(0, inf)", "radius of the sphere"),
+        "g": ("m/s^2", "(0, inf)", "gravitational acceleration at radius R"),
+        "Omega": ("rad/s", "(-inf, inf)", "rotation rate about the polar axis"),
+    }
+
     R: Scalar
     g: Scalar
     Omega: Scalar

@@ -75,6 +75,14 @@ class AbstractRotation(AbstractPerturbation):
     with arrays).
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "amplitude": ("deg", "[0, inf)", "rotation amplitude of each sine"),
+        "period": ("s", "(0, inf)", "period of each sine"),
+        "phase": ("rad", "(-inf, inf)", "phase of each sine"),
+        "lever": ("m", "(-inf, inf)", "position of A from the rotation centre"),
+    }
+
     amplitude: eqx.AbstractVar[Array]
     period: eqx.AbstractVar[Array]
     phase: eqx.AbstractVar[Array]
@@ -165,6 +173,13 @@ class Heave(AbstractPerturbation):
     (scalars or equal-length arrays).
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "amplitude": ("m", "[0, inf)", "heave amplitude of each sine"),
+        "period": ("s", "(0, inf)", "period of each sine"),
+        "phase": ("rad", "(-inf, inf)", "phase of each sine"),
+    }
+
     amplitude: Array
     period: Array
     phase: Array
@@ -192,6 +207,13 @@ class Vibration(AbstractPerturbation):
     - `frequency`: (k,) frequencies [Hz], > 0.
     - `phase`: (k,) phases [rad].
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "amplitude": ("m", "(-inf, inf)", "displacement amplitude vectors"),
+        "frequency": ("Hz", "(0, inf)", "frequency of each line"),
+        "phase": ("rad", "(-inf, inf)", "phase of each line"),
+    }
 
     amplitude: Array
     frequency: Array
@@ -392,6 +414,12 @@ class DisturbedRest(AbstractEarthFixedMotion):
         East + i North [m/s^2] (e.g. `realise_lines(spectrum, key)`).
     - `earth`: the `Earth` (default `Earth()`).
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "lat_deg": ("deg", "[-90, 90]", "geocentric latitude, `lat`"),
+        "lon_deg": ("deg", "(-inf, inf)", "longitude, `lon`"),
+    }
 
     lat_deg: Array
     lon_deg: Array

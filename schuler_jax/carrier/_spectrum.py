@@ -117,6 +117,14 @@ class LogNormalBand(AbstractBand):
     - `asymmetry`: polarisation asymmetry in [-1, 1] (0: symmetric).
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "rms": ("m/s^2", "[0, inf)", "rms horizontal acceleration of the band"),
+        "asymmetry": ("1", "[-1, 1]", "polarisation asymmetry"),
+        "period": ("s", "(0, inf)", "centre period"),
+        "width": ("1", "(0, inf)", "standard deviation of ln(omega)"),
+    }
+
     rms: Scalar
     period: Scalar
     width: Scalar
@@ -162,6 +170,14 @@ class WaveBand(AbstractBand):
     - `gamma`: JONSWAP peak enhancement, >= 1 (3.3 is the North-Sea mean).
     - `asymmetry`: polarisation asymmetry in [-1, 1].
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "rms": ("m/s^2", "[0, inf)", "rms horizontal acceleration of the band"),
+        "asymmetry": ("1", "[-1, 1]", "polarisation asymmetry"),
+        "peak_period": ("s", "(0, inf)", "peak period of the JONSWAP shape"),
+        "gamma": ("1", "[1, inf)", "JONSWAP peak enhancement"),
+    }
 
     rms: Scalar
     peak_period: Scalar
@@ -211,6 +227,14 @@ class TabulatedBand(AbstractBand):
         the linear interpolant).
     - `asymmetry`: polarisation asymmetry in [-1, 1].
     """
+
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "omega": ("rad/s", "(0, inf)", "tabulated angular frequencies"),
+        "density": ("(m/s^2)^2/(rad/s)", "[0, inf)", "one-sided density"),
+        "rms": ("m/s^2", "[0, inf)", "rms horizontal acceleration of the band"),
+        "asymmetry": ("1", "[-1, 1]", "polarisation asymmetry"),
+    }
 
     omega: Array
     density: Array

@@ -3,11 +3,13 @@ spaces, the optax optimisation loop, vectorised parameter studies, the
 constraints of parameter fields, and atomic writers of results.
 """
 
+from .._constraints import Constraint as Constraint, constraints_of as constraints_of
 from ._base import AbstractObjective as AbstractObjective
-from ._constraints import Constraint as Constraint, constraints_of as constraints_of
 from ._io import (
     atomic_write as atomic_write,
     atomic_write_json as atomic_write_json,
+    check_writable as check_writable,
+    remove_stale_temporaries as remove_stale_temporaries,
     write_netcdf as write_netcdf,
 )
 from ._landscape import objective_landscape as objective_landscape
@@ -29,7 +31,9 @@ from ._objectives import (
     modal_coefficients as modal_coefficients,
 )
 from ._optimise import (
+    CheckpointError as CheckpointError,
     LogObjective as LogObjective,
+    OptimisationInterrupted as OptimisationInterrupted,
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )

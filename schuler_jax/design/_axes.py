@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._constraints import check_changes, satisfied, unit_of
+from .._constraints import check_changes, satisfied, unit_of
 
 
 def _step(node, part):

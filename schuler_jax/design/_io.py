@@ -9,6 +9,7 @@ and no temporary behind.
 import contextlib
 import json
 import os
+import re
 import secrets
 from collections.abc import Callable
 from typing import IO
@@ -65,6 +66,53 @@ def atomic_write(path: str | os.PathLike, data: _Data) -> str:
     return path
 
 
+_TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{12}\.tmp$")
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[str]:
+    """Remove the temporaries that `atomic_write` leaves in `folder` only when
+    the process is killed outright (SIGKILL, power loss: nothing can clean up
+    then); every other exit removes its own. Call it before writing into a
+    folder again.
+
+    **Returns:** the paths removed.
+    """
+    folder = os.fspath(folder)
+    removed = []
+    with contextlib.suppress(FileNotFoundError):
+        for name in os.listdir(folder):
+            if _TEMPORARY.match(name):
+                path = os.path.join(folder, name)
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(path)
+                    removed.append(path)
+    return removed
+
+
+def check_writable(folder: str | os.PathLike, what: str = "--out") -> str:
+    """Make sure results can be written into `folder` before any work starts:
+    create it if needed and write and remove a probe file.
+
+    **Raises:** `ValueError` naming `what`, the folder and the reason (a file
+    where the folder should be, no permission, a read-only file system).
+
+    **Returns:** the folder (`str`).
+    """
+    folder = os.fspath(folder)
+    try:
+        os.makedirs(folder, exist_ok=True)
+        fd, probe = _create_temporary(folder, "write-check")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise ValueError(
+            f"`{what}`: cannot write into the output folder {folder!r} ({reason}); "
+            "choose a writable folder."
+        ) from None
+    return folder
+
+
 def atomic_write_json(path: str | os.PathLike, obj) -> str:
     """Write `obj` as indented JSON to `path` atomically (`atomic_write`). An
     object that JSON cannot encode raises before anything is written.
@@ -89,4 +137,10 @@ def write_netcdf(ds, path: str | os.PathLike) -> str:
     return atomic_write(path, lambda f: f.write(bytes(ds.to_netcdf(engine="scipy"))))
 
 
-__all__ = ["atomic_write", "atomic_write_json", "write_netcdf"]
+__all__ = [
+    "atomic_write",
+    "atomic_write_json",
+    "check_writable",
+    "remove_stale_temporaries",
+    "write_netcdf",
+]

@@ -8,6 +8,7 @@ so an interrupted run resumes where it stopped and ends on the same design.
 import functools
 import hashlib
 import json
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -19,7 +20,90 @@ import numpy as np
 import optax
 
 from .._x64 import ensure_x64
-from ._io import atomic_write, atomic_write_json
+from ._io import atomic_write
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be resumed: corrupt (truncated, garbage, a
+    checksum that does not match its arrays) or written for another problem.
+    Its message names the file and how to start over (`fresh=True`, the
+    programs' `--fresh`)."""
+
+
+class OptimisationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `optimise`: the checkpoint holds the last completed step
+    (`step`, at `checkpoint`), so the same call resumes from there."""
+
+    def __init__(self, step: int, checkpoint: str | None):
+        super().__init__(step, checkpoint)
+        self.step = step
+        self.checkpoint = checkpoint
+
+
+# A checkpoint is one file, written atomically: this magic line, one line of
+# JSON (problem key, step, SHA-256 and size of the arrays), then the arrays as
+# equinox serialises them. One file, so a kill can never pair the arrays of one
+# step with the metadata of another.
+_MAGIC = b"schuler-jax checkpoint 1\n"
+
+
+def _fresh_hint(path):
+    return f"delete {path} or start over with `fresh=True` (the programs' `--fresh`)."
+
+
+def _read_checkpoint(path: str, key: str, template):
+    """The arrays of the checkpoint at `path` for the problem `key`, checked."""
+    with open(path, "rb") as f:
+        blob = f.read()
+    if not blob.startswith(_MAGIC):
+        raise CheckpointError(
+            f"{path} is not a schuler-jax checkpoint (or is corrupt): "
+            + _fresh_hint(path)
+        )
+    head, sep, leaves = blob[len(_MAGIC) :].partition(b"\n")
+    try:
+        meta = json.loads(head) if sep else None
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict) or not {"key", "step", "sha256", "size"} <= set(meta):
+        raise CheckpointError(f"{path} has a corrupt header: " + _fresh_hint(path))
+    if meta["key"] != key:
+        raise CheckpointError(
+            f"{path} was written for a different problem (other options or "
+            "start): rerun with the same options to resume it, or " + _fresh_hint(path)
+        )
+    if (
+        len(leaves) != meta["size"]
+        or hashlib.sha256(leaves).hexdigest() != meta["sha256"]
+    ):
+        raise CheckpointError(
+            f"{path} is corrupt or was altered (its arrays do not match their "
+            "checksum): " + _fresh_hint(path)
+        )
+    import io
+
+    try:
+        return eqx.tree_deserialise_leaves(io.BytesIO(leaves), template)
+    except Exception as err:  # a checksum-valid file of another structure
+        raise CheckpointError(
+            f"{path} does not fit this problem ({type(err).__name__}): "
+            + _fresh_hint(path)
+        ) from None
+
+
+def _write_checkpoint(path: str, key: str, step: int, tree) -> None:
+    import io
+
+    buf = io.BytesIO()
+    eqx.tree_serialise_leaves(buf, tree)
+    leaves = buf.getvalue()
+    meta = {
+        "key": key,
+        "step": int(step),
+        "sha256": hashlib.sha256(leaves).hexdigest(),
+        "size": len(leaves),
+    }
+    atomic_write(path, _MAGIC + json.dumps(meta).encode() + b"\n" + leaves)
 
 
 class OptimisationResult(eqx.Module):
@@ -112,6 +196,7 @@ def optimise(
     config: dict | None = None,
     progress: bool = True,
     stop_after: int | None = None,
+    fresh: bool = False,
 ) -> OptimisationResult:
     """Minimise `loss(theta)` with optax, with progress and checkpoints.
 
@@ -121,16 +206,38 @@ def optimise(
     - `theta0`: start [unconstrained parameters, e.g. of a `DesignSpace`].
     - `optimiser`: "lbfgs" or "adam" (`make_optimiser`).
     - `steps`: number of optimiser steps.
-    - `checkpoint`: path of a checkpoint file; if it exists and was written
-        for the same `config`, the run resumes from it. Written atomically every
-        `checkpoint_every` steps and at the end.
+    - `checkpoint`: path of a checkpoint file; if it exists, the run resumes
+        from it (and says so on stderr). Written atomically, as one file with a
+        checksum of its arrays, every `checkpoint_every` steps, at the end and
+        on Ctrl-C.
     - `config`: a JSON-able description of the problem (its hash guards against
         resuming a different problem).
     - `stop_after`: stop (as if interrupted) after this many steps of this call;
         for tests of resuming.
+    - `fresh`: ignore (and overwrite) an existing checkpoint.
 
     **Returns:** an `OptimisationResult`.
+
+    **Raises:** `ValueError` for `steps` < 1 or a non-finite or non-positive
+    `learning_rate`; `CheckpointError` for a checkpoint that is corrupt,
+    altered or of another problem (nothing is resumed silently);
+    `OptimisationInterrupted` on Ctrl-C, after saving the checkpoint;
+    `FloatingPointError` when the loss becomes NaN or infinite.
     """
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise ValueError(f"`steps` must be an integer >= 1; got {steps!r}.")
+    if not (math.isfinite(learning_rate) and learning_rate > 0):
+        raise ValueError(
+            f"`learning_rate` must be finite and > 0; got {learning_rate!r}."
+        )
+    if (
+        isinstance(checkpoint_every, bool)
+        or not isinstance(checkpoint_every, int | np.integer)
+        or checkpoint_every < 1
+    ):
+        raise ValueError(
+            f"`checkpoint_every` must be an integer >= 1; got {checkpoint_every!r}."
+        )
     ensure_x64()
     # optax's internal counters mix int32 and int64, which a caller's strict
     # dtype promotion (as in this project's tests) would reject; the physics in
@@ -172,32 +279,18 @@ def optimise(
             jnp.asarray(values),
             jnp.zeros((), int),
         )
-        if (
-            checkpoint
-            and os.path.exists(checkpoint)
-            and os.path.exists(checkpoint + ".json")
-        ):
-            with open(checkpoint + ".json") as f:
-                meta = json.load(f)
-            if meta.get("key") == key:
-                theta, state, p, v, s = eqx.tree_deserialise_leaves(
-                    checkpoint, template
-                )
-                path, values, start = np.asarray(p).copy(), np.asarray(v).copy(), int(s)
+        if checkpoint and not fresh and os.path.exists(checkpoint):
+            theta, state, p, v, s = _read_checkpoint(checkpoint, key, template)
+            path, values, start = np.asarray(p).copy(), np.asarray(v).copy(), int(s)
+            print(
+                f"resuming from step {start} of {steps} ({checkpoint})",
+                file=sys.stderr,
+            )
 
         def save(k):
-            if not checkpoint:
-                return
-            # The leaves first, then the metadata that validates them; both atomic.
-            import io
-
-            buf = io.BytesIO()
-            eqx.tree_serialise_leaves(
-                buf,
-                (theta, state, jnp.asarray(path), jnp.asarray(values), jnp.asarray(k)),
-            )
-            atomic_write(checkpoint, buf.getvalue())
-            atomic_write_json(checkpoint + ".json", {"key": key, "step": k})
+            if checkpoint:
+                tree = (theta, state, jnp.asarray(path), jnp.asarray(values))
+                _write_checkpoint(checkpoint, key, k, (*tree, jnp.asarray(k)))
 
         bar = None
         if progress:
@@ -208,27 +301,39 @@ def optimise(
             )
         done = 0
         k = start
-        for k in range(start, steps):
-            if stop_after is not None and done >= stop_after:
-                save(k)
-                break
-            theta, state, _ = step(theta, state)
-            path[k + 1] = np.asarray(theta)
-            values[k + 1] = float(loss_jit(theta))
-            if not np.isfinite(values[k + 1]):
-                raise FloatingPointError(
-                    f"the loss became {values[k + 1]} at step {k + 1}: check the "
-                    "bounds and the spectrum (an unstable or degenerate design?)."
-                )
-            done += 1
+        try:
+            for k in range(start, steps):
+                if stop_after is not None and done >= stop_after:
+                    save(k)
+                    break
+                new_theta, new_state, _ = step(theta, state)
+                value = float(loss_jit(new_theta))
+                if not np.isfinite(value):
+                    raise FloatingPointError(
+                        f"the loss became {value} at step {k + 1}: check the "
+                        "bounds and the spectrum (an unstable or degenerate "
+                        "design?)."
+                    )
+                # Committed only once the step is complete: an interrupt above
+                # leaves theta, state, path and values at step k.
+                theta, state = new_theta, new_state
+                path[k + 1] = np.asarray(theta)
+                values[k + 1] = value
+                done += 1
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{values[k + 1]:.6g}")
+                if (k + 1) % checkpoint_every == 0:
+                    save(k + 1)
+            else:
+                k = steps
+                save(steps)
+        except KeyboardInterrupt:
             if bar is not None:
-                bar.update(1)
-                bar.set_postfix(loss=f"{values[k + 1]:.6g}")
-            if (k + 1) % checkpoint_every == 0:
-                save(k + 1)
-        else:
-            k = steps
-            save(steps)
+                bar.close()
+            last = int(np.flatnonzero(np.isfinite(values))[-1])
+            save(last)
+            raise OptimisationInterrupted(last, checkpoint) from None
         if bar is not None:
             bar.close()
         n = k if stop_after is not None and k < steps else steps
@@ -243,7 +348,9 @@ def optimise(
 
 
 __all__ = [
+    "CheckpointError",
     "LogObjective",
+    "OptimisationInterrupted",
     "OptimisationResult",
     "make_optimiser",
     "optimise",

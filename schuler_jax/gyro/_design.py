@@ -28,6 +28,15 @@ class GyroPendulum(eqx.Module):
     `jax.vmap(lambda z: GyroPendulum(m, A, C, z, H0))(z_values)`.
     """
 
+    # Allowed ranges and units (`constraints_of`; the study reads them).
+    __constraints__ = {
+        "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
+        "A": ("kg m^2", "(0, inf)", "transverse moment of inertia about A"),
+        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
+        "z_M": ("m", "(-inf, inf)", "centre of mass below the suspension point"),
+        "H0": ("kg m^2/s", "(-inf, inf)", "axial angular momentum"),
+    }
+
     m: Scalar
     A: Scalar
     C: Scalar

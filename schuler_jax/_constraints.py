@@ -15,9 +15,9 @@ Every field must also be finite. A `Constraint` (or a dict of its fields) is
 accepted in place of the tuple. `constraints_of` reads them; `run_study`
 labels its axes, checks their values and masks its points with them.
 
-Until every class of the package states its own, `constraints_of` falls back
-to a table here for the classes that do not (`_PENDING`): the same entries,
-to be moved into the classes.
+Each parameter class of the package states its own (`GyroPendulum`, `Earth`,
+the motions, perturbations and bands); a class without `__constraints__` has
+none.
 """
 
 import dataclasses
@@ -28,24 +28,6 @@ from collections.abc import Mapping
 
 import jax.numpy as jnp
 import numpy as np
-
-from ..carrier import (
-    AtRest,
-    Course,
-    DisturbedRest,
-    Earth,
-    GreatCircleCourse,
-    Heave,
-    LogNormalBand,
-    RhumbLine,
-    Roll,
-    SpeedChange,
-    TabulatedBand,
-    Turn,
-    Vibration,
-    WaveBand,
-)
-from ..gyro import GyroPendulum
 
 _INTERVAL = re.compile(r"^\s*([\[(])\s*([^,]+?)\s*,\s*([^,]+?)\s*([\])])\s*$")
 _MULTIPLE = re.compile(
@@ -204,11 +186,7 @@ def constraints_of(cls_or_obj) -> dict[str, Constraint]:
 
 @functools.cache
 def _constraints_of_class(cls) -> dict[str, Constraint]:
-    spec = getattr(cls, "__constraints__", None)
-    if spec is None:
-        # Transitional: the classes of the package that do not yet state their
-        # own (the table below moves into them).
-        spec = next((v for k, v in _PENDING.items() if issubclass(cls, k)), {})
+    spec = getattr(cls, "__constraints__", {})
     return {name: _as_constraint(cls, name, s) for name, s in spec.items()}
 
 
@@ -259,91 +237,6 @@ def unit_of(obj, field: str) -> str | None:
     """The unit of `obj.field` from its class's constraints, or None."""
     c = constraints_of(obj).get(field)
     return None if c is None else c.unit
-
-
-# The constraints of the package's own classes, mirroring their constructors,
-# until each class states them as `__constraints__` (then its entry goes).
-_LAT = ("deg", "[-90, 90]", "geocentric latitude, `lat`")
-_LON = ("deg", "(-inf, inf)", "longitude, `lon`")
-_COURSE = {
-    "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
-    "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
-    "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
-    "speed": ("m/s", "[0, inf)", "initial speed over ground"),
-    "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
-    "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
-    "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
-}
-_BAND = {
-    "rms": ("m/s^2", "[0, inf)", "rms horizontal acceleration of the band"),
-    "asymmetry": ("1", "[-1, 1]", "polarisation asymmetry"),
-}
-_SINES = {
-    "period": ("s", "(0, inf)", "period of each sine"),
-    "phase": ("rad", "(-inf, inf)", "phase of each sine"),
-}
-_PENDING: dict[type, dict] = {
-    GyroPendulum: {
-        "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
-        "A": ("kg m^2", "(0, inf)", "transverse moment of inertia about A"),
-        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
-        "z_M": ("m", "(-inf, inf)", "centre of mass below the suspension point"),
-        "H0": ("kg m^2/s", "(-inf, inf)", "axial angular momentum"),
-    },
-    Earth: {
-        "R": ("m", "(0, inf)", "radius of the sphere"),
-        "g": ("m/s^2", "(0, inf)", "gravitational acceleration at radius R"),
-        "Omega": ("rad/s", "(-inf, inf)", "rotation rate about the polar axis"),
-    },
-    AtRest: {"lat_deg": _LAT, "lon_deg": _LON},
-    DisturbedRest: {"lat_deg": _LAT, "lon_deg": _LON},
-    Course: {
-        **_COURSE,
-        "turn_start": ("s", "(-inf, inf)", "start of each turn"),
-        "turn_angle": ("deg", "(-inf, inf)", "heading change of each turn"),
-        "turn_rate": ("deg/s", "(0, inf)", "plateau rate of each turn"),
-        "turn_ramp": ("s", "(0, inf)", "rate build-up time of each turn"),
-    },
-    GreatCircleCourse: _COURSE,
-    RhumbLine: _COURSE,
-    SpeedChange: {
-        "start": ("s", "(-inf, inf)", "time the change begins"),
-        "delta": ("m/s", "(-inf, inf)", "speed change"),
-        "duration": ("s", "(0, inf)", "time the change takes"),
-    },
-    Turn: {
-        "start": ("s", "(-inf, inf)", "time the rate starts to build up"),
-        "angle": ("deg", "(-inf, inf)", "total heading change"),
-        "rate": ("deg/s", "(0, inf)", "plateau turn rate"),
-        "ramp": ("s", "(0, inf)", "duration of the rate build-up and roll-out"),
-    },
-    LogNormalBand: {
-        **_BAND,
-        "period": ("s", "(0, inf)", "centre period"),
-        "width": ("1", "(0, inf)", "standard deviation of ln(omega)"),
-    },
-    WaveBand: {
-        **_BAND,
-        "peak_period": ("s", "(0, inf)", "peak period of the JONSWAP shape"),
-        "gamma": ("1", "[1, inf)", "JONSWAP peak enhancement"),
-    },
-    TabulatedBand: {
-        "omega": ("rad/s", "(0, inf)", "tabulated angular frequencies"),
-        "density": ("(m/s^2)^2/(rad/s)", "[0, inf)", "one-sided density"),
-        **_BAND,
-    },
-    Roll: {
-        "amplitude": ("deg", "[0, inf)", "roll amplitude of each sine"),
-        **_SINES,
-        "lever": ("m", "(-inf, inf)", "position of A from the roll centre"),
-    },
-    Heave: {"amplitude": ("m", "[0, inf)", "heave amplitude of each sine"), **_SINES},
-    Vibration: {
-        "amplitude": ("m", "(-inf, inf)", "displacement amplitude vectors"),
-        "frequency": ("Hz", "(0, inf)", "frequency of each line"),
-        "phase": ("rad", "(-inf, inf)", "phase of each line"),
-    },
-}
 
 
 __all__ = ["Constraint", "check_changes", "constraints_of", "satisfied", "unit_of"]
