@@ -1,25 +1,36 @@
 """Free fall and throw in the rotating frame, after Bucerius (1950): the exact
 solution (18)-(20) with centrifugal terms, the Coriolis-only series (19a), the
-landing and aiming problems. Its "deviation" is a fall's displacement from the
-parabola [m], not a gyro's deviation from the vertical [rad].
+diffrax solution of (3), the landing and aiming problems. Its "deviation" is a
+fall's displacement from the parabola [m], not a gyro's deviation from the
+vertical [rad].
+
+`eta_as_printed`, `printed_trajectory` and `residual_eq3` check the paper as
+printed (for tests and the notebook; not exported from `schuler_jax`).
 """
 
-from ._freefall import (
-    G_BAR as G_BAR,
-    OMEGA_EARTH as OMEGA_EARTH,
-    SIDEREAL_DAY as SIDEREAL_DAY,
+from ._landing import (
     Aim as Aim,
-    FreeFall as FreeFall,
-    FreeFallSolution as FreeFallSolution,
     Landing as Landing,
     aim_throw as aim_throw,
     classical_deviation as classical_deviation,
     east_coriolis_leading as east_coriolis_leading,
-    eta_as_printed as eta_as_printed,
     landing as landing,
     landing_sensitivity as landing_sensitivity,
     landing_time as landing_time,
+)
+from ._model import (
+    G_BAR as G_BAR,
+    MODELS as MODELS,
+    OMEGA_EARTH as OMEGA_EARTH,
+    SIDEREAL_DAY as SIDEREAL_DAY,
+    FreeFall as FreeFall,
+)
+from ._ode import (
+    FreeFallSolution as FreeFallSolution,
+    solve_freefall as solve_freefall,
+)
+from ._paper import (
+    eta_as_printed as eta_as_printed,
     printed_trajectory as printed_trajectory,
     residual_eq3 as residual_eq3,
-    solve_freefall as solve_freefall,
 )
