@@ -48,6 +48,13 @@ SIDEREAL_DAY = 86164.0905
 
 Model = Literal["exact", "series", "coriolis", "sommerfeld"]
 MODELS = ("exact", "series", "coriolis", "sommerfeld")
+# What each `model` is, for messages that a user reads.
+MODEL_NAMES = {
+    "exact": "the exact solution, Bucerius (18)/(20)",
+    "series": "Bucerius's series (19)",
+    "coriolis": "the exact Coriolis-only solution",
+    "sommerfeld": "Sommerfeld's series (19a)",
+}
 # Direction cosines must have unit norm to this tolerance (typed by hand, so
 # not to round-off).
 _UNIT_NORM_TOL = 1e-6
