@@ -365,7 +365,8 @@ def test_no_landing_within_horizon():
     with pytest.raises(ValueError, match="`horizon`"):
         landing(FreeFall(1000.0, 0.5, horizon=10.0))
     with pytest.raises(ValueError, match="`horizon`"):
-        landing(FreeFall(1.0, 0.5, 1e4, horizon=1000.0))  # 2 v0/g ~ 2000 s
+        # (v0 = 1e4 m/s, as here before, is now refused as above the model's range)
+        landing(FreeFall(1.0, 0.5, 300.0, horizon=30.0))  # 2 v0/g ~ 61 s
     with pytest.raises(ValueError, match="`v0`"):
         landing(FreeFall(10.0, 0.5, 1.0, 1.0, 0.0, 0.0), "series")
 

@@ -4,6 +4,10 @@ diffrax solution of (3), the landing and aiming problems. Its "deviation" is a
 fall's displacement from the parabola [m], not a gyro's deviation from the
 vertical [rad].
 
+The model's gravity is uniform: `FreeFall` accepts apex heights up to R/200 and
+launch speeds up to sqrt(g R)/10 (31.9 km and 790 m/s on the Earth), where the
+terms this drops stay below 1 % (see `FreeFall`).
+
 `eta_as_printed`, `printed_trajectory` and `residual_eq3` check the paper as
 printed (for tests and the notebook; not exported from `schuler_jax`).
 """
@@ -22,6 +26,7 @@ from ._model import (
     G_BAR as G_BAR,
     MODELS as MODELS,
     OMEGA_EARTH as OMEGA_EARTH,
+    R_EARTH as R_EARTH,
     SIDEREAL_DAY as SIDEREAL_DAY,
     FreeFall as FreeFall,
 )

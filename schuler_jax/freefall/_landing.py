@@ -377,7 +377,7 @@ def aim_throw(
     - `target_south`, `target_east`: the target on the ground [m].
     - `max_steps`: the most Newton steps (quadratic convergence: 3 to 5 are
         usual).
-    - `**kwargs`: `g`, `omega`, `horizon` for `FreeFall`.
+    - `**kwargs`: `g`, `omega`, `horizon`, `radius` for `FreeFall`.
 
     **Returns:** an `Aim`. Raises `ValueError` naming the target if the flat-Earth
     throw cannot reach it, and saying why if the Newton solve does not converge
@@ -386,7 +386,9 @@ def aim_throw(
     if not isinstance(max_steps, int) or max_steps < 1:
         raise ValueError(f"`max_steps` must be an integer >= 1, got {max_steps!r}.")
     fields = {
-        k: as_scalar(k, kwargs.pop(k)) for k in ("g", "omega", "horizon") if k in kwargs
+        k: as_scalar(k, kwargs.pop(k))
+        for k in ("g", "omega", "horizon", "radius")
+        if k in kwargs
     }
     if kwargs:
         raise ValueError(f"`aim_throw` got unexpected arguments {sorted(kwargs)}.")
@@ -408,7 +410,7 @@ def aim_throw(
     e0 = jnp.arctan2(v**2 - jnp.sqrt(jnp.maximum(disc, 0.0)), g * dist)
     a0 = jnp.arctan2(xe, xs)
     lat = as_scalar("latitude", latitude)
-    # The flat-Earth throw, validated; Newton turns it.
+    # The flat-Earth throw, validated (height, speed, apex); Newton turns it.
     ff0 = FreeFall.from_angles(h, lat, v, e0, a0, **fields)
     target = jnp.stack([xs, xe])
     p, status, result, steps, off = _aim_core(

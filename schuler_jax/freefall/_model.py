@@ -1,5 +1,5 @@
-"""Free fall and throw on the rotating Earth, Bucerius (1950): the problem and
-its closed-form solutions.
+"""Free fall and throw on the rotating Earth, Bucerius (1950): the problem, its
+range of validity and its closed-form solutions.
 
 Frame at geographic latitude $\\varphi$: $e_1$ south, $e_2$ east, $e_3$ zenith;
 coordinates $\\xi$ (south), $\\eta$ (east), $\\zeta$ (up) [m]. The rotation vector is
@@ -21,6 +21,32 @@ Four solutions (`FreeFall.position`), all `jit`-, `vmap`- and `grad`-able:
 Each is evaluated as the flat-Earth parabola plus a deviation written in the
 entire functions of `_functions.py`, so that no component loses digits, the
 micrometre south deviation included.
+
+**Range of validity.** Bucerius's gravity is uniform. The real field falls off
+with height and points to the Earth's centre; relative to $\\bar g$ the terms
+this drops are $2z/R$ at height $z$ (inverse-square law) and, along a path of
+speed $v$, $v^2/(\\bar g R)$ (the ground curves away by $\\rho^2/2R$ at distance
+$\\rho$, and the field lines converge). `FreeFall` accepts a launch only where
+both stay below 1 %:
+
+- apex height $z_{max} = h + \\max(v_0\\cos\\gamma, 0)^2/(2\\bar g) \\le R/200$
+    (31.9 km for $R$ = 6371 km);
+- launch speed $v_0 \\le \\sqrt{\\bar g R}/10$, a tenth of the orbital speed
+    (790 m/s), which a vertical throw needs to reach $R/200$.
+
+There the landing time and the east deviation (the range, for a throw) differ
+from those of a point-mass Earth by about 1 % at most (1.2 % in the worst corner
+of the range; a drop from $R/200$: 0.42 % and 0.30 %; in uniform gravity a drop
+lands early by $\\tfrac56 h/R$), and no flight lasts longer than 161 s on the
+Earth ($\\omega t < 0.012$). The south deviation
+is not: it is of order $\\omega^2$, and so is what uniform gravity drops from the
+real field's gradient (tilted by $\\omega^2 R\\sin\\varphi\\cos\\varphi/\\bar g$
+against the plumb line: a south-up coupling $3\\omega^2\\sin\\varphi\\cos\\varphi$
+beside the centrifugal $\\omega^2\\sin\\varphi\\cos\\varphi$). For a point-mass
+Earth a drop lands $4\\omega^2h^2\\sin\\varphi\\cos\\varphi/\\bar g$ south, not
+$\\tfrac32\\omega^2h^2\\sin\\varphi\\cos\\varphi/\\bar g$
+(tests/test_freefall_validity.py): the "exact" south deviation is exact for
+eq. (3), not for the Earth.
 
 ??? cite "References"
 
@@ -45,6 +71,11 @@ G_BAR = 9.80665
 OMEGA_EARTH = 7.292115e-5
 # One sidereal day [s]: the default horizon within which a throw must land.
 SIDEREAL_DAY = 86164.0905
+# Mean radius of the Earth (IUGG) [m]: only the range of validity needs it.
+R_EARTH = 6.371e6
+# The terms uniform gravity drops (2 z/R, v^2/(g R)) are accepted up to this
+# relative size: apex <= R/200, v0 <= sqrt(g R)/10 (see the module docstring).
+_VALIDITY = 1e-2
 
 Model = Literal["exact", "series", "coriolis", "sommerfeld"]
 MODELS = ("exact", "series", "coriolis", "sommerfeld")
@@ -55,6 +86,7 @@ MODEL_NAMES = {
     "coriolis": "the exact Coriolis-only solution",
     "sommerfeld": "Sommerfeld's series (19a)",
 }
+
 # Direction cosines must have unit norm to this tolerance (typed by hand, so
 # not to round-off).
 _UNIT_NORM_TOL = 1e-6
@@ -89,6 +121,11 @@ def require(value, ok, message, traced: str | None = None):
     return eqx.error_if(value, jnp.logical_not(ok), traced + " (checked under jit).")
 
 
+def _validity_limits(g, radius):
+    """The highest apex [m] and the fastest launch [m/s] of the model's range."""
+    return _VALIDITY * radius / 2, jnp.sqrt(_VALIDITY * g * radius)
+
+
 class FreeFall(eqx.Module):
     """A fall or throw from height `height` at latitude `latitude`, Bucerius (1950).
 
@@ -98,11 +135,12 @@ class FreeFall(eqx.Module):
 
     **Arguments:**
 
-    - `height`: launch height $h$ above the ground [m], $\\ge 0$ ($= 0$ only for
-        an upward throw).
+    - `height`: launch height $h$ above the ground [m], in $[0, R/200]$ ($= 0$
+        only for an upward throw; $R/200$ = 31.9 km on the Earth).
     - `latitude`: geographic latitude $\\varphi$ [rad], in $[-\\pi/2, \\pi/2]$
         (`FreeFall.from_degrees` takes degrees).
-    - `v0`: launch speed $v_0 \\ge 0$ [m/s].
+    - `v0`: launch speed $v_0$ [m/s], in $[0, \\sqrt{\\bar g R}/10]$ (790 m/s on
+        the Earth), and slow enough upward that the apex stays below $R/200$.
     - `cos_alpha`, `cos_beta`, `cos_gamma`: direction cosines of the initial
         velocity to south, east and up [-]; unit norm (to 1e-6).
     - `g`: effective gravity $\\bar g$, centrifugal part included [m/s^2]
@@ -111,6 +149,10 @@ class FreeFall(eqx.Module):
         the flat, non-rotating parabola).
     - `horizon`: the longest flight accepted [s] (one sidereal day): a throw
         that has not landed by then is an error.
+    - `radius`: radius $R$ of the Earth [m] (mean radius), used only for the
+        range of validity (see the module docstring): uniform gravity holds to
+        1 % only for an apex below $R/200$ and a speed below $\\sqrt{\\bar g R}/10$.
+
     Raises `ValueError` naming the argument, its value and its allowed range
     (under `jit`, a run-time error with the same sentence).
     """
@@ -124,6 +166,7 @@ class FreeFall(eqx.Module):
     g: Scalar
     omega: Scalar
     horizon: Scalar
+    radius: Scalar
 
     def __init__(
         self,
@@ -137,9 +180,25 @@ class FreeFall(eqx.Module):
         g: ScalarLike = G_BAR,
         omega: ScalarLike = OMEGA_EARTH,
         horizon: ScalarLike = SIDEREAL_DAY,
+        radius: ScalarLike = R_EARTH,
     ):
+        g = positive("g", g, "m/s^2")
+        radius = positive("radius", radius, "m")
+        z_max, v_max = _validity_limits(g, radius)
         h = as_scalar("height", height)
         h = check("height", h, jnp.isfinite(h) & (h >= 0), ">= 0 m (above the ground)")
+        h = require(
+            h,
+            h <= z_max,
+            lambda: (
+                f"`height` must be in [0, {float(z_max):.6g}] m, at most R/200 "
+                f"(R = {float(radius):.6g} m, `radius`): higher, the uniform "
+                "gravity of Bucerius's model is off by more than 1 % (real gravity "
+                f"falls off as 1 - 2z/R); got {float(h):.6g} m."
+            ),
+            "`height` must be at most R/200 (31.9 km on the Earth), where the "
+            "uniform gravity of Bucerius's model holds to 1 %",
+        )
         lat = as_scalar("latitude", latitude)
         lat = check(
             "latitude",
@@ -149,6 +208,18 @@ class FreeFall(eqx.Module):
         )
         v = as_scalar("v0", v0)
         v = check("v0", v, jnp.isfinite(v) & (v >= 0), ">= 0 m/s (a speed)")
+        v = require(
+            v,
+            v <= v_max,
+            lambda: (
+                f"`v0` must be in [0, {float(v_max):.6g}] m/s, at most sqrt(g R)/10, "
+                "a tenth of the orbital speed: faster, the Earth's curvature under "
+                "the path (v0^2/(g R) > 1 %) breaks the model's flat ground and "
+                f"uniform gravity; got {float(v):.6g} m/s."
+            ),
+            "`v0` must be at most sqrt(g R)/10 (790 m/s on the Earth), where the "
+            "model's flat ground and uniform gravity hold to 1 %",
+        )
         ca = finite("cos_alpha", cos_alpha)
         cb = finite("cos_beta", cos_beta)
         cg = finite("cos_gamma", cos_gamma)
@@ -162,6 +233,23 @@ class FreeFall(eqx.Module):
                 f"squared norm of {float(norm2)}."
             ),
             "`cos_alpha`, `cos_beta`, `cos_gamma` must have unit norm (to 1e-6)",
+        )
+        up = jnp.maximum(v * cg, 0.0)
+        apex = h + up**2 / (2 * g)
+        v = require(
+            v,
+            apex <= z_max,
+            lambda: (
+                f"`v0` * `cos_gamma` = {float(up):.6g} m/s upward from `height` = "
+                f"{float(h):.6g} m rises to an apex {float(apex):.6g} m above the "
+                f"ground, above R/200 = {float(z_max):.6g} m, where the uniform "
+                "gravity of Bucerius's model holds to 1 %: from this height the "
+                "upward speed must be at most "
+                f"{float(jnp.sqrt(2 * g * (z_max - h))):.6g} m/s."
+            ),
+            "the apex height `height` + (`v0` * `cos_gamma`)^2/(2 g) must be at "
+            "most R/200 (31.9 km on the Earth), where the uniform gravity of "
+            "Bucerius's model holds to 1 %",
         )
         h = require(
             h,
@@ -179,9 +267,10 @@ class FreeFall(eqx.Module):
         self.cos_alpha = ca
         self.cos_beta = cb
         self.cos_gamma = cg
-        self.g = positive("g", g, "m/s^2")
+        self.g = g
         self.omega = finite("omega", omega, "rad/s")
         self.horizon = positive("horizon", horizon, "s")
+        self.radius = radius
 
     @classmethod
     def from_degrees(
@@ -229,6 +318,18 @@ class FreeFall(eqx.Module):
     @property
     def from_rest(self) -> jax.Array:
         return self.v0 == 0
+
+    @property
+    def max_height(self) -> Scalar:
+        """The highest apex of the model's range of validity, $R/200$ [m]."""
+        return _validity_limits(self.g, self.radius)[0]
+
+    @property
+    def max_speed(self) -> Scalar:
+        """The fastest launch of the model's range of validity, $\\sqrt{\\bar g R}/10$
+        [m/s].
+        """
+        return _validity_limits(self.g, self.radius)[1]
 
     def parabola(self, t: Float[Array, "*t"]) -> Float[Array, "*t 3"]:
         """The flat, non-rotating trajectory (south, east, up) [m] at time `t` [s]."""
