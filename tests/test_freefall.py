@@ -422,7 +422,7 @@ def test_cli_vertical_throw_ode_agrees_with_exact(capsys):
     [
         (("--height", "-5", "--lat", "45"), "`height`"),
         (("--height", "0", "--lat", "45"), "`height`"),
-        (("--height", "10", "--lat", "91"), "`latitude_deg`"),
+        (("--height", "10", "--lat", "91"), "`--lat`"),  # issue 18: not latitude_deg
         (("--height", "10", "--lat", "45", "--v0", "3", "--cos-beta", "0.5"), "norm"),
         (("--height", "1000", "--lat", "45", "--horizon", "5"), "`horizon`"),
     ],
