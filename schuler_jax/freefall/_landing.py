@@ -95,7 +95,7 @@ class _LandingReport(eqx.Module):
     parabola_time: jax.Array
 
 
-def _bracket(ff: FreeFall, model: str):
+def _bracket(ff: FreeFall, model: Model):
     """The first downward crossing of $\\zeta = 0$ on a log-spaced grid from 1e-3
     of the parabola's flight time to the horizon (spacing 7 % for a 100 m fall and
     a one-day horizon: only a dip below ground and back up within one spacing
@@ -112,7 +112,7 @@ def _bracket(ff: FreeFall, model: str):
     return jnp.any(below), a, b, t0
 
 
-def _landing_core(ff: FreeFall, model: str, max_steps: int):
+def _landing_core(ff: FreeFall, model: Model, max_steps: int):
     """Landing time and point, unchecked, with a `_LandingReport` of how it went.
 
     Newton's iterates are clipped to the bracket; the bracket and first guess
@@ -158,7 +158,7 @@ def _landing_core(ff: FreeFall, model: str, max_steps: int):
 _landing_core_jit = eqx.filter_jit(_landing_core)
 
 
-def _landing_checked(ff: FreeFall, model: str, max_steps: int):
+def _landing_checked(ff: FreeFall, model: Model, max_steps: int):
     check_model(model, ff.v0)
     if not isinstance(max_steps, int) or max_steps < 1:
         raise ValueError(f"`max_steps` must be an integer >= 1, got {max_steps!r}.")
@@ -268,7 +268,7 @@ def landing_sensitivity(
 
 
 @eqx.filter_jit
-def _sensitivity_jit(ff: FreeFall, model: str, max_steps: int) -> Landing:
+def _sensitivity_jit(ff: FreeFall, model: Model, max_steps: int) -> Landing:
     return jax.jacfwd(lambda f: landing(f, model, max_steps=max_steps))(ff)
 
 

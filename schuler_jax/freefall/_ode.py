@@ -161,6 +161,8 @@ def solve_freefall(
         max_steps=max_steps,
         throw=throw,
     )
+    # Both sub-saves save something, so neither is None.
+    assert sol.ts is not None and sol.ys is not None
     (ts_out, t_end), (ys_out, y_end) = sol.ts, sol.ys
     finite_t = jnp.where(jnp.isfinite(ts_out), ts_out, 0.0)
     pos, vel, dev = _full(ff, finite_t, ys_out, S)
