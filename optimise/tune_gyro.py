@@ -21,14 +21,18 @@ import os
 import sys
 import time
 
-import jax
+try:
+    import jax
 
-# Physics in float64: z_M is tens of micrometres, deviations micro-radians.
-jax.config.update("jax_enable_x64", True)
+    # Physics in float64: z_M is tens of micrometres, deviations micro-radians.
+    jax.config.update("jax_enable_x64", True)
 
-import numpy as np  # noqa: E402
+    import numpy as np
 
-import schuler_jax as sj  # noqa: E402
+    import schuler_jax as sj
+except KeyboardInterrupt:  # Ctrl-C while the libraries load: nothing to save
+    print("tune_gyro: interrupted", file=sys.stderr)
+    sys.exit(130)
 
 # The help of each option (`--help`).
 HELP = {

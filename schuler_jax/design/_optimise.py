@@ -270,7 +270,6 @@ def optimise(
         path = np.full((steps + 1, theta0.size), np.nan)
         values = np.full(steps + 1, np.nan)
         path[0] = np.asarray(theta0)
-        values[0] = float(loss_jit(theta0))
         theta, start = theta0, 0
         template = (
             theta,
@@ -286,6 +285,10 @@ def optimise(
                 f"resuming from step {start} of {steps} ({checkpoint})",
                 file=sys.stderr,
             )
+        else:
+            # After the checkpoint is read: a bad one is refused before any
+            # compilation.
+            values[0] = float(loss_jit(theta0))
 
         def save(k):
             if checkpoint:
