@@ -15,6 +15,12 @@ from jax.core import Tracer
 from ._x64 import ensure_x64
 
 
+class ParameterTypeError(TypeError, ValueError):
+    """A parameter of the wrong type (a string, a bool, None, a complex array):
+    a `TypeError`, and a `ValueError` like every other bad parameter, so one
+    `except ValueError` catches all of them."""
+
+
 def as_float(name: str, value) -> jax.Array:
     """Convert `value` to a float64 array, refusing float32 mode and non-numbers."""
     ensure_x64()
@@ -22,6 +28,20 @@ def as_float(name: str, value) -> jax.Array:
         if not jnp.issubdtype(value.dtype, jnp.floating):
             value = value.astype(jnp.float64)
         return value
+    if isinstance(value, str | bytes | bool | np.bool_) or value is None:
+        # np.asarray would take '2' as 2.0, True as 1.0 and None as NaN.
+        raise ParameterTypeError(
+            f"`{name}` must be a real number [float or array], got {value!r} "
+            f"({type(value).__name__})."
+        )
+    if hasattr(value, "dtype") and (
+        np.issubdtype(value.dtype, np.bool_)
+        or np.issubdtype(value.dtype, np.complexfloating)
+        or not np.issubdtype(value.dtype, np.number)
+    ):
+        raise ParameterTypeError(
+            f"`{name}` must be real numbers, got an array of dtype {value.dtype}."
+        )
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -73,4 +93,12 @@ def is_concrete(*values) -> bool:
     return not any(isinstance(v, Tracer) for v in values)
 
 
-__all__ = ["as_float", "as_scalar", "check", "finite", "is_concrete", "positive"]
+__all__ = [
+    "ParameterTypeError",
+    "as_float",
+    "as_scalar",
+    "check",
+    "finite",
+    "is_concrete",
+    "positive",
+]
