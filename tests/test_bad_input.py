@@ -157,6 +157,19 @@ def test_library_bad_input_raises_a_clear_error(call, words):
     assert words in first, first
 
 
+def assert_exits_2(capsys, main, argv, words):
+    """`main(argv)` exits 2 with one last line on stderr containing `words`."""
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's own errors
+        code = stop.code
+    out, err = capsys.readouterr()
+    assert code == 2, (out, err)
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert words in last, last
+
+
 GYRO = ["--m", "2", "--A", "4e-3", "--C", "3e-3"]
 CLI = [
     (
@@ -217,15 +230,7 @@ CLI = [
 
 @pytest.mark.parametrize("argv, words", [c[1:] for c in CLI], ids=[c[0] for c in CLI])
 def test_cli_bad_input_exits_2_with_one_line(capsys, argv, words):
-    try:
-        code = cli_main(argv)
-    except SystemExit as stop:  # argparse's own errors
-        code = stop.code
-    out, err = capsys.readouterr()
-    assert code == 2, (out, err)
-    assert "Traceback" not in err
-    last = err.strip().splitlines()[-1]
-    assert words in last, last
+    assert_exits_2(capsys, cli_main, argv, words)
 
 
 def _program(name):
@@ -261,15 +266,7 @@ def test_program_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, words):
     tune = _program("tune_gyro")
     if "--out" not in argv:
         argv = [*argv, "--out", str(tmp_path / "out")]
-    try:
-        code = tune.main(argv)
-    except SystemExit as stop:
-        code = stop.code
-    out, err = capsys.readouterr()
-    assert code == 2, (out, err)
-    assert "Traceback" not in err
-    last = err.strip().splitlines()[-1]
-    assert words in last, last
+    assert_exits_2(capsys, tune.main, argv, words)
     assert not (tmp_path / "out" / "results.json").exists()
 
 

@@ -62,6 +62,18 @@ def _smoothstep_rate(x):
     return 30.0 * xc**2 * (1.0 - xc) ** 2
 
 
+# The fields every course shares: start point, heading, speed, speed changes.
+_COURSE_CONSTRAINTS = {
+    "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
+    "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
+    "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
+    "speed": ("m/s", "[0, inf)", "initial speed over ground"),
+    "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
+    "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
+    "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
+}
+
+
 class SpeedChange(eqx.Module):
     """A smooth change of speed: $V \\to V + \\Delta V$ along a quintic smoothstep.
 
@@ -207,13 +219,7 @@ class Course(AbstractMotion):
 
     # Allowed ranges and units (`constraints_of`; the study reads them).
     __constraints__ = {
-        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
-        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
-        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
-        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
-        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
-        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
-        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
+        **_COURSE_CONSTRAINTS,
         "turn_start": ("s", "(-inf, inf)", "start of each turn"),
         "turn_angle": ("deg", "(-inf, inf)", "heading change of each turn"),
         "turn_rate": ("deg/s", "(0, inf)", "plateau rate of each turn"),
@@ -393,15 +399,7 @@ class GreatCircleCourse(AbstractEarthFixedMotion):
     """
 
     # Allowed ranges and units (`constraints_of`; the study reads them).
-    __constraints__ = {
-        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
-        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
-        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
-        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
-        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
-        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
-        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
-    }
+    __constraints__ = _COURSE_CONSTRAINTS
 
     lat_deg: Scalar
     lon_deg: Scalar
@@ -524,15 +522,7 @@ class RhumbLine(AbstractMotion):
     """
 
     # Allowed ranges and units (`constraints_of`; the study reads them).
-    __constraints__ = {
-        "lat_deg": ("deg", "[-90, 90]", "geocentric start latitude, `lat`"),
-        "lon_deg": ("deg", "(-inf, inf)", "start longitude, `lon`"),
-        "heading_deg": ("deg", "(-inf, inf)", "initial heading clockwise from North"),
-        "speed": ("m/s", "[0, inf)", "initial speed over ground"),
-        "sc_start": ("s", "(-inf, inf)", "start of each speed change"),
-        "sc_delta": ("m/s", "(-inf, inf)", "size of each speed change"),
-        "sc_duration": ("s", "(0, inf)", "duration of each speed change"),
-    }
+    __constraints__ = _COURSE_CONSTRAINTS
 
     lat_deg: Scalar
     lon_deg: Scalar

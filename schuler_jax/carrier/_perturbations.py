@@ -88,9 +88,22 @@ class AbstractRotation(AbstractPerturbation):
     phase: eqx.AbstractVar[Array]
     lever: eqx.AbstractVar[Vector3]
 
+    def is_zero(self) -> bool:
+        return is_zero(self.amplitude)
+
     def angle(self, t: ScalarLike) -> Scalar:
         """Rotation angle [rad] (right-handed about the body axis)."""
         return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
+
+
+def _rotated(lever, th, axis: int):
+    """$R(\\theta)\\,l - l$ for a rotation by `th` [rad] about body axis `axis`
+    (0: forward, 1: left), exactly (not linearised) [m]."""
+    c, s = jnp.cos(th), jnp.sin(th)
+    f, left, u = lever[0], lever[1], lever[2]
+    if axis == 0:
+        return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
+    return jnp.stack([f * (c - 1) + u * s, 0.0 * left, -f * s + u * (c - 1)])
 
 
 def _rotation_fields(amplitude, period, phase, lever):
@@ -129,15 +142,9 @@ class Roll(AbstractRotation):
             amplitude, period, phase, lever
         )
 
-    def is_zero(self) -> bool:
-        return is_zero(self.amplitude)
-
     def offset(self, t):
-        # Positive roll: port up (right-handed about forward).
-        th = self.angle(t)
-        c, s = jnp.cos(th), jnp.sin(th)
-        f, left, u = self.lever[0], self.lever[1], self.lever[2]
-        return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
+        # Positive roll: port up (right-handed about forward), R_x(theta) l - l.
+        return _rotated(self.lever, self.angle(t), 0)
 
 
 class Pitch(AbstractRotation):
@@ -155,14 +162,9 @@ class Pitch(AbstractRotation):
             amplitude, period, phase, lever
         )
 
-    def is_zero(self) -> bool:
-        return is_zero(self.amplitude)
-
     def offset(self, t):
-        th = self.angle(t)
-        c, s = jnp.cos(th), jnp.sin(th)
-        f, left, u = self.lever[0], self.lever[1], self.lever[2]
-        return jnp.stack([f * (c - 1) + u * s, 0.0 * left, -f * s + u * (c - 1)])
+        # Positive pitch: bow down (right-handed about left), R_y(theta) l - l.
+        return _rotated(self.lever, self.angle(t), 1)
 
 
 class Heave(AbstractPerturbation):
