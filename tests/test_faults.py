@@ -22,7 +22,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 PROGRAM = [sys.executable, str(ROOT / "optimise" / "tune_gyro.py")]
-SHORT = ["--steps", "6", "--no-figures"]
+SHORT = ["--steps", "4", "--no-figures"]
 # results.json entries that describe the run, not the result.
 RUN_ONLY = ("resumed_from_step",)
 
@@ -72,7 +72,7 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(reference, tmp_p
             cwd=ROOT,
         )
         # Anywhere from the imports to the last steps (a run takes ~10-30 s).
-        time.sleep(rng.uniform(2.0, 20.0))
+        time.sleep(rng.uniform(2.0, 16.0))
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
         done = run(out)

@@ -288,6 +288,7 @@ def test_gradient_of_deviation_metric_matches_finite_differences(earth):
             lambda x, e=e, x0=x0: f(p + (x - x0) * e),
             x0,
             rel_steps[i] * abs(x0),
+            levels=6,  # converged by then (error estimates 4e-10, 3e-12 relative)
         )
     assert all(abs(float(g)) > 0 for g in grad)
 
