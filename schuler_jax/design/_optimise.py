@@ -21,6 +21,7 @@ import optax
 
 from .._x64 import ensure_x64
 from ._io import atomic_write
+from ._objectives import DesignSpace
 
 
 class CheckpointError(ValueError):
@@ -177,8 +178,8 @@ class LogObjective(eqx.Module):
     `FrequencyObjective`), `space` (a `DesignSpace`).
     """
 
-    objective: eqx.Module
-    space: eqx.Module
+    objective: Callable[..., jax.Array]
+    space: DesignSpace
 
     def __call__(self, theta):
         return jnp.log(self.objective(self.space.to_design(theta)))
@@ -341,7 +342,7 @@ def optimise(
             bar.close()
         n = k if stop_after is not None and k < steps else steps
         return OptimisationResult(
-            theta=theta,
+            theta=jnp.asarray(theta),
             value=jnp.asarray(values[n]),
             path=jnp.asarray(path[: n + 1]),
             values=jnp.asarray(values[: n + 1]),

@@ -351,7 +351,7 @@ def run_study(
             p: ("point", table[:, i], {"units": label(p), "long_name": p})
             for i, p in enumerate(paths)
         }
-        coords["point"] = ("point", np.arange(n_points))
+        coords["point"] = ("point", np.arange(n_points), {})
         reshape = (n_points,)
     data = {}
     for k in names:
@@ -405,7 +405,7 @@ def _as_metrics(metrics) -> tuple[Metric, ...]:
     for m in metrics:
         if not callable(m):
             raise ValueError(f"`metrics` holds {m!r}, which is not callable.")
-        out.append(m if isinstance(m, Metric) else Metric(m))
+        out.append(m if isinstance(m, Metric) else Metric(m))  # pyright: ignore[reportArgumentType]  # any callable scenario -> dict is a metric
     return tuple(out)
 
 

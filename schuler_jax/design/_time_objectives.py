@@ -52,6 +52,7 @@ $P_{16}$ = 0.90 A; for a single short spike, less (it is an $L^p$ norm).
 """
 
 import math
+from typing import Any
 
 import diffrax
 import equinox as eqx
@@ -149,8 +150,8 @@ class TimeScenario(eqx.Module):
             ):
                 raise ValueError(f"`{what}` must be an AbstractMotion, got {m!r}.")
         try:
-            t_start, t_end = (float(x) for x in window)
-            t0 = float(t0)
+            t_start, t_end = (float(x) for x in window)  # pyright: ignore[reportArgumentType]  # a non-number raises below
+            t0 = float(t0)  # pyright: ignore[reportArgumentType]
         except (TypeError, ValueError) as err:
             raise ValueError(
                 f"`window` must be (t_start, t_end) in s and `t0` a number, "
@@ -170,7 +171,7 @@ class TimeScenario(eqx.Module):
         if int(n) < 3:
             raise ValueError(f"`n` must be >= 3 samples, got {n}.")
         if memory is not None:
-            memory = float(memory)
+            memory = float(memory)  # pyright: ignore[reportArgumentType]
             if not (memory > 0 and math.isfinite(memory)):
                 raise ValueError(f"`memory` must be > 0 s and finite, got {memory}.")
             memory = jnp.asarray(memory)
@@ -488,7 +489,7 @@ def _check_weights(what, weights, names):
 # --- the two models ---------------------------------------------------------
 
 
-def _controller(obj):
+def _controller(obj) -> dict[str, Any]:
     """Step-size controller and dt0 keywords for diffrax."""
     if obj.dt is not None:
         return {"stepsize_controller": diffrax.ConstantStepSize(), "dt0": obj.dt}
