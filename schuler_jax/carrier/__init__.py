@@ -43,9 +43,8 @@ from ._logs import (
     LogFormatError as LogFormatError,
     VoyageLog as VoyageLog,
     read_csv as read_csv,
-    read_gpx as read_gpx,
-    read_nmea as read_nmea,
 )
+from ._logs_gnss import read_gpx as read_gpx, read_nmea as read_nmea
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
     AbstractRotation as AbstractRotation,
