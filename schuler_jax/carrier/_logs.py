@@ -157,6 +157,25 @@ class VoyageLog:
         """Where sample `i` is in the source file ("line 12", "point 7")."""
         return self.places[i]
 
+    def head(self, span: float) -> "VoyageLog":
+        """The samples of the first `span` seconds (time <= `span` [s], > 0), as
+        a `VoyageLog` of the same file and places (e.g. to replay part of a
+        long voyage)."""
+        span = float(span)
+        if not (math.isfinite(span) and span > 0):
+            raise ValueError(f"`span` must be finite and > 0 s, got {span!r}.")
+        n = int(np.searchsorted(self.times, span, side="right"))
+        if n < 2:
+            raise ValueError(
+                f"`span` = {span:g} s keeps fewer than 2 samples (the second is at "
+                f"t = {self.times[1]:.6g} s)."
+            )
+        cut = {
+            name: None if getattr(self, name) is None else getattr(self, name)[:n]
+            for name in ("times", "lat", "lon", *_OPTIONAL)
+        }
+        return dataclasses.replace(self, **cut, places=self.places[:n])
+
     def recorded_track(self, earth=None):
         """The exact interpolation of these fixes, `RecordedTrack` (a natural
         cubic spline through every sample: for clean, simulated data only;

@@ -58,6 +58,7 @@ differentiates like any other.
 import math
 import warnings
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -188,7 +189,8 @@ def _log_likelihood(pb: _Problem, qs):
 def _smooth(pb: _Problem, q, z=None, noise=True):
     """RTS smoother at jerk density `q` [m^2/s^5].
 
-    Returns the smoothed states (K, n), their posterior covariances and, if
+    Returns the smoothed states (K, n) (or (K, n, B) for measurements `z` of
+    shape (K, m, B)), their posterior covariances and, if
     `noise`, the covariance of the smoothed states' response to the
     measurement noise alone (the smoother is linear in z: with filter error
     $e_k = (I - K_kH)F_k e_{k-1} + K_k v_k$ and smoothed error
@@ -198,11 +200,15 @@ def _smooth(pb: _Problem, q, z=None, noise=True):
     """
     z = pb.z if z is None else z
     K_n, n = len(pb.times), pb.F.shape[1]
+    # z may be (K, m, B): B measurement sets at once (the gains do not depend
+    # on z), as the states (K, n, B).
+    batch = z.shape[2:]
     H, eye = pb.H, np.eye(n)
-    xf, Pf = np.empty((K_n, n)), np.empty((K_n, n, n))
-    xp, Pp = np.empty((K_n, n)), np.empty((K_n, n, n))
+    xf, Pf = np.empty((K_n, n) + batch), np.empty((K_n, n, n))
+    xp, Pp = np.empty((K_n, n) + batch), np.empty((K_n, n, n))
     Pi, gains = np.empty((K_n, n, n)), np.empty((K_n, n, H.shape[0]))
-    x, P, Pi_prev = pb.x0, pb.P0, np.zeros((n, n))
+    P, Pi_prev = pb.P0, np.zeros((n, n))
+    x = pb.x0.reshape((n,) + (1,) * len(batch)) + np.zeros(batch)
     for k in range(K_n):
         F = pb.F[k]
         if k:
@@ -275,6 +281,16 @@ def _smoothed_axes(pb, q, grid, what):
     x2 = 2 * xs - xb
     xb2, _, _ = _smooth(pb, q, z=x2 @ pb.H.T, noise=False)
     return q, xs, Ps, Sn, xb2 - x2
+
+
+def _horizontal_observation(m):
+    """Observation matrix of the horizontal state (E, vE, aE, N, vN, aN): plane
+    positions (m = 2), then velocities (m = 4)."""
+    H = np.zeros((m, 6))
+    H[0, 0] = H[1, 3] = 1.0
+    if m == 4:
+        H[2, 1] = H[3, 4] = 1.0
+    return H
 
 
 # --------------------------------------------------------------------------
@@ -387,7 +403,14 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     error of the smoothed East, North, Up acceleration at the fixes [m/s^2]
     (noise response and estimated smoothing bias, added in quadrature); and
     `posterior_acceleration_sigma` (K, 3), the white-jerk model's posterior
-    standard deviation (wider; see the module docstring).
+    standard deviation (wider; see the module docstring); `state_bias`
+    (K, 3, 3), the estimated smoothing bias (estimate minus truth) of the
+    plane East, North, Up (rows) position, velocity, acceleration (columns)
+    [m, m/s, m/s^2], the "twiced" plug-in that `acceleration_sigma` adds in
+    quadrature; `horizontal_noise_cov` (K, m, m) and `vertical_noise_cov`
+    (K, 1, 1) or None, the measurement noise covariances the smoother used
+    (plane positions [m^2], then velocities [m^2/s^2] where speed and course
+    were used, m = 4; else m = 2), from which `noise_samples` draws.
 
     Build it outside `jit` (it smooths concrete data); evaluate it anywhere.
     """
@@ -398,6 +421,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     jerk_psd: Array
     acceleration_sigma: Array
     posterior_acceleration_sigma: Array
+    state_bias: Array
+    horizontal_noise_cov: Array
+    vertical_noise_cov: Array | None
     earth: Earth
 
     def __init__(
@@ -489,8 +515,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], radius)
 
         # Horizontal: state (E, vE, aE, N, vN, aN).
-        H = np.zeros((2, 6))
-        H[0, 0] = H[1, 3] = 1.0
+        H = _horizontal_observation(2)
         z = xy
         R = sig[:, None, None] ** 2 * np.eye(2)
         if speed is not None and use_velocity:
@@ -503,9 +528,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
             )
             v_plane = np.einsum("kij,kj->ki", jac, speed[:, None] * along)
             Rv = jac @ Rv @ jac.transpose(0, 2, 1)
-            Hv = np.zeros((2, 6))
-            Hv[0, 1] = Hv[1, 4] = 1.0
-            H = np.concatenate([H, Hv])
+            H = _horizontal_observation(4)
             z = np.concatenate([z, v_plane], axis=1)
             Rfull = np.zeros((K, 4, 4))
             Rfull[:, :2, :2], Rfull[:, 2:, 2:] = R, Rv
@@ -515,6 +538,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
 
         states = np.zeros((K, 3, 3))
         states[:, 0, :], states[:, 1, :] = xh[:, 0:3], xh[:, 3:6]
+        bias = np.zeros((K, 3, 3))
+        bias[:, 0, :], bias[:, 1, :] = bh[:, 0:3], bh[:, 3:6]
+        Rv_height = None
         acc_sd = np.zeros((K, 3))
         post_sd = np.zeros((K, 3))
         for axis, j in ((0, 2), (1, 5)):
@@ -529,6 +555,8 @@ class SmoothedTrack(AbstractEarthFixedMotion):
                 vertical, vertical_jerk_psd, grid, "vertical"
             )
             states[:, 2, :] = xv
+            bias[:, 2, :] = bv
+            Rv_height = vertical.R
             acc_sd[:, 2] = np.sqrt(Snv[:, 2, 2] + bv[:, 2] ** 2)
             post_sd[:, 2] = np.sqrt(Pv[:, 2, 2])
 
@@ -538,6 +566,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         self.jerk_psd = jnp.asarray([qh, qv])
         self.acceleration_sigma = jnp.asarray(acc_sd)
         self.posterior_acceleration_sigma = jnp.asarray(post_sd)
+        self.state_bias = jnp.asarray(bias)
+        self.horizontal_noise_cov = jnp.asarray(horizontal.R)
+        self.vertical_noise_cov = None if Rv_height is None else jnp.asarray(Rv_height)
 
     @classmethod
     def from_log(cls, log, **kwargs) -> "SmoothedTrack":
@@ -553,6 +584,79 @@ class SmoothedTrack(AbstractEarthFixedMotion):
             log.course,
             **({"hdop": log.hdop} | kwargs),
         )
+
+    def noise_samples(self, n: int, *, seed: int = 0) -> np.ndarray:
+        """Draws of the smoother's response to fresh measurement noise: the
+        noise part of its error, with its correlation over time.
+
+        The smoother is linear in the measurements (at the jerk densities it
+        used), so its error given the true track is the smoothing bias
+        (`state_bias`) plus its response $S\\varepsilon$ to the noise
+        $\\varepsilon$. Each draw smooths one realisation of
+        $\\varepsilon \\sim N(0, R_k)$ (the `horizontal_noise_cov` and
+        `vertical_noise_cov` it used) with the same gains: a sample of exactly
+        the process whose variance is the noise part of `acceleration_sigma`
+        (and of the position and velocity errors). Host-side NumPy, about
+        a second for 100 draws of 1000 fixes.
+
+        **Arguments:**
+
+        - `n`: number of draws (>= 1).
+        - `seed`: seed of NumPy's generator (draws are reproducible).
+
+        **Returns:** (n, K, 3, 3) plane East, North, Up (axis 2) position,
+        velocity, acceleration (axis 3) errors at the fixes [m, m/s, m/s^2],
+        to be added to `states` (`perturbed`).
+        """
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"`n` must be an integer >= 1, got {n!r}.")
+        rng = np.random.default_rng(seed)
+        times = np.asarray(self.times)
+        K = times.shape[0]
+        q_h, q_v = (float(q) for q in np.asarray(self.jerk_psd))
+        axes = [(np.asarray(self.horizontal_noise_cov), q_h, (0, 1))]
+        if self.vertical_noise_cov is not None:
+            axes.append((np.asarray(self.vertical_noise_cov), q_v, (2,)))
+        out = np.zeros((n, K, 3, 3))
+        for R, q, rows in axes:
+            m = R.shape[1]
+            H = _horizontal_observation(m) if len(rows) == 2 else np.eye(1, 3)
+            pb = _Problem(times, np.zeros((K, m)), R, H, len(rows))
+            L = np.linalg.cholesky(R)
+            z = np.einsum("kij,kjb->kib", L, rng.standard_normal((K, m, n)))
+            xs, _, _ = _smooth(pb, q, z=z, noise=False)  # all draws at once
+            for i, row in enumerate(rows):
+                out[:, :, row, :] = np.moveaxis(xs[:, 3 * i : 3 * i + 3], 2, 0)
+        return out
+
+    def perturbed(self, delta) -> "SmoothedTrack":
+        """The same track with its smoothed states moved by `delta` (K, 3, 3)
+        [m, m/s, m/s^2] (plane East, North, Up rows; position, velocity,
+        acceleration columns, as `noise_samples` and `state_bias`), still
+        C^2 between the fixes. Traceable: `jax.vmap` it over a batch of
+        `delta` to simulate an ensemble of tracks in one computation."""
+        delta = jnp.asarray(delta, dtype=float)
+        if delta.shape != self.states.shape:
+            raise ValueError(
+                f"`delta` must have shape {self.states.shape}, got {delta.shape}."
+            )
+        return eqx.tree_at(lambda m: m.states, self, self.states + delta)
+
+    def plane_states(self, motion: AbstractMotion) -> Array:
+        """Another motion's states on this track's plane at its fixes: East,
+        North, Up (rows) position, velocity, acceleration (columns) [m, m/s,
+        m/s^2], exact derivatives of its Earth-fixed position mapped by the
+        inverse of the map this track uses (origin the first fix, this track's
+        `Earth`).
+
+        With `perturbed(plane_states(motion) - states)` the same interpolant
+        runs through another motion's exact states, e.g. the known truth of a
+        synthetic voyage: its quintic Hermite pieces follow a smooth motion
+        to $O(h^6)$ between fixes $h$ apart. Built under `jax.jit`.
+        """
+        if not isinstance(motion, AbstractMotion):
+            raise ValueError(f"`motion` must be an AbstractMotion, got {motion!r}.")
+        return _plane_states(self, motion)
 
     def local_states(self, t: ScalarLike) -> Array:
         """Plane East, North, Up (rows) position, velocity, acceleration
@@ -595,6 +699,24 @@ class SmoothedTrack(AbstractEarthFixedMotion):
 
     def _psi_breakpoints(self) -> Array:
         return self.times
+
+
+@jax.jit
+def _plane_states(track: SmoothedTrack, motion: AbstractMotion) -> Array:
+    n0, e0, u0 = _origin_axes(track.origin[0], track.origin[1])
+    R, Omega = track.earth.R, track.earth.Omega
+
+    def plane(t):
+        p = rot_z(-Omega * t, motion.position(t))  # Earth-fixed
+        r = jnp.linalg.norm(p)
+        return jnp.concatenate([_log_map(n0, e0, u0, p / r, R), (r - R)[None]])
+
+    def states(t):
+        first = lambda s: jax.jvp(plane, (s,), (jnp.ones_like(s),))
+        (x, v), (_, a) = jax.jvp(first, (t,), (jnp.ones_like(t),))
+        return jnp.stack([x, v, a], axis=1)
+
+    return jax.vmap(states)(track.times)
 
 
 # --------------------------------------------------------------------------
