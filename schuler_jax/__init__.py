@@ -83,6 +83,7 @@ from .design import (
     modal_coefficients as modal_coefficients,
     nonlinear_time_domain as nonlinear_time_domain,
     optimise as optimise,
+    replay as replay,
     run_study as run_study,
     soft_peak as soft_peak,
     velocity_error as velocity_error,
@@ -147,6 +148,7 @@ from .plot import (
     plot_cone as plot_cone,
     plot_deviation as plot_deviation,
     plot_deviations as plot_deviations,
+    plot_replay as plot_replay,
     plot_spectrum as plot_spectrum,
     plot_track as plot_track,
 )

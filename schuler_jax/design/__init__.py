@@ -1,5 +1,6 @@
 """Design: frequency- and time-domain objectives, design spaces, the optax
-optimisation loop and vectorised parameter studies.
+optimisation loop, vectorised parameter studies and replays along recorded
+voyages.
 """
 
 from ._objectives import (
@@ -14,6 +15,9 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     atomic_write_json as atomic_write_json,
     optimise as optimise,
+)
+from ._replay import (
+    replay as replay,
 )
 from ._study import (
     Metric as Metric,

@@ -1,5 +1,6 @@
 """Plots (matplotlib, Agg-safe): Bode diagrams, deviations, model comparisons,
-nutation cones, tracks and spectra. Each returns the matplotlib Axes.
+nutation cones, tracks, spectra and voyage replays. Each returns the matplotlib
+Axes.
 """
 
 from ._linear import (
@@ -12,3 +13,4 @@ from ._nonlinear import (
     plot_cone as plot_cone,
     plot_deviations as plot_deviations,
 )
+from ._replay import plot_replay as plot_replay
