@@ -8,7 +8,10 @@ is simulated along it with the linear model (17) and the nonlinear model (8),
 and the deviation's uncertainty is propagated from the smoother's (an
 ensemble of noise draws plus the smoothing bias, see `sj.replay`). With
 `--imu` a specific-force log gives the acceleration instead of the smoothed
-positions (the track still gives the velocity).
+positions (the track still gives the velocity). With `--truth` (a synthetic
+voyage's true track, e.g. examples/voyages/truth.csv) the deviation along the
+truth is replayed on the same fixes, and the figure shows the error of the
+reconstruction against its reported uncertainty.
 
 Writes into `--out` (default `results/replay/`), atomically: `replay.nc`
 (netCDF3: deviation time series in rad, acceleration, uncertainty, with
@@ -66,6 +69,9 @@ def parse(argv):
         default=0.0,
         help="time of the IMU log's first sample on the voyage's clock [s]",
     )
+    p.add_argument(
+        "--truth", help="true track (CSV: time, lat, lon) on the log's clock"
+    )
     p.add_argument("--span", type=float, help="replay the first SPAN seconds only")
     p.add_argument(
         "--sigma", type=float, help="GPS noise per axis [m] (default: from HDOP)"
@@ -95,49 +101,66 @@ def build_design(spec: str) -> sj.GyroPendulum:
             ) from None
     try:
         design = base.replace(**fields)
-        return design.replace(z_M=sj.tuning(design).z_M_nu2) if tune else design
+        design = design.replace(z_M=sj.tuning(design).z_M_nu2) if tune else design
     except ValueError as err:
         raise ValueError(f"--design: {err}") from None
+    if not bool(sj.modes(design).stable):
+        raise ValueError("--design: not stable (H0^2 + 4 A k < 0); raise z_M or H0")
+    return design
+
+
+def check(args):
+    """Every argument checked before any work, so bad input fails at once."""
+    ext = os.path.splitext(args.log)[1].lower()
+    if ext not in READERS:
+        raise ValueError(f"LOG: unknown format {ext!r}; use one of {list(READERS)}")
+    for name, path in (("LOG", args.log), ("--imu", args.imu), ("--truth", args.truth)):
+        if path is not None and not os.path.isfile(path):
+            raise ValueError(f"{name}: no such file: {path}")
+    for name, value, unit in (("--span", args.span, "s"), ("--sigma", args.sigma, "m")):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be > 0 {unit}, got {value}")
+    if not math.isfinite(args.imu_offset):
+        raise ValueError(f"--imu-offset must be finite [s], got {args.imu_offset}")
+    for name, value in (("--ensemble", args.ensemble), ("--seed", args.seed)):
+        if value < 0:
+            raise ValueError(f"{name} must be >= 0, got {value}")
 
 
 def load(args, say):
-    path = args.log
-    ext = os.path.splitext(path)[1].lower()
-    if ext not in READERS:
-        raise ValueError(f"LOG: unknown format {ext!r} of {path}; use {list(READERS)}")
-    if not os.path.isfile(path):
-        raise ValueError(f"LOG: no such file: {path}")
-    log = READERS[ext](path)
+    log = READERS[os.path.splitext(args.log)[1].lower()](args.log)
     if args.span is not None:
-        if not (math.isfinite(args.span) and args.span > 0):
-            raise ValueError(f"--span must be > 0 s, got {args.span}")
-        log = log.head(args.span)
-    if args.sigma is not None and not (math.isfinite(args.sigma) and args.sigma > 0):
-        raise ValueError(f"--sigma must be > 0 m, got {args.sigma}")
-    if args.ensemble < 0:
-        raise ValueError(f"--ensemble must be >= 0, got {args.ensemble}")
-    say(f"smoothing {len(log)} fixes of {path}")
+        try:
+            log = log.head(args.span)
+        except ValueError as err:
+            raise ValueError(f"--span: {err}") from None
+    imu = None if args.imu is None else sj.read_specific_force(args.imu)
+    say(f"smoothing {len(log)} fixes of {args.log}")
     kwargs = {} if args.sigma is None else {"sigma": args.sigma}
     track = sj.SmoothedTrack.from_log(log, **kwargs)
-    motion = None
-    if args.imu is not None:
-        if not os.path.isfile(args.imu):
-            raise ValueError(f"--imu: no such file: {args.imu}")
-        if not math.isfinite(args.imu_offset):
-            raise ValueError(f"--imu-offset must be finite [s], got {args.imu_offset}")
-        imu = sj.read_specific_force(args.imu)
-        motion = sj.SpecificForceReplay.from_log(track, imu, args.imu_offset)
-    return log, track, motion
+    if imu is None:
+        return track, None
+    return track, sj.SpecificForceReplay.from_log(track, imu, args.imu_offset)
 
 
-def figure(ds, path, source):
-    axes = sj.plot_replay(
-        ds, title=f"Gyro vertical replayed along {os.path.basename(source)}"
-    )
-    tmp = path + ".tmp.png"  # atomic: render, then rename
-    axes[0].figure.savefig(tmp, dpi=120)
-    os.replace(tmp, path)
-    plt.close(axes[0].figure)
+def summary(ds) -> dict[str, float]:
+    """rms over the voyage of |d| (East and North) [arcsec] of some series."""
+    parts = {
+        "deviation, linear (17)": ("deviation_linear", None),
+        "deviation, nonlinear (8)": ("deviation_nonlinear", None),
+        "nonlinear - linear": ("deviation_nonlinear", "deviation_linear"),
+        "reported sigma": ("deviation_sigma", None),
+        "smoothed - truth": ("deviation_linear", "deviation_truth"),
+    }
+    out = {}
+    for label, (a, b) in parts.items():
+        if f"{a}_east" in ds and (b is None or f"{b}_east" in ds):
+            sq = sum(
+                (ds[f"{a}_{x}"] - (0.0 if b is None else ds[f"{b}_{x}"])) ** 2
+                for x in ("east", "north")
+            )
+            out[label] = float(np.sqrt(sq.mean())) / ARCSEC
+    return out
 
 
 def main(argv=None) -> int:
@@ -148,43 +171,36 @@ def main(argv=None) -> int:
         print(f"[{time.time() - t0:6.1f} s] {line}", flush=True)
 
     try:
+        check(args)
         design = build_design(args.design)
-        log, track, motion = load(args, say)
+        track, motion = load(args, say)
+        truth = {} if args.truth is None else {"truth": sj.read_csv(args.truth)}
         ds = sj.replay(
             design,
             track,
             motion=motion,
             ensemble=args.ensemble,
             seed=args.seed,
+            references={k: v.recorded_track() for k, v in truth.items()},
             progress=say,
         )
-    except (ValueError, ImportError) as err:
+    except (ValueError, ImportError, OSError) as err:
         print(f"replay: error: {err}", file=sys.stderr)
         return 2
-    ds.attrs.update(source=os.path.abspath(args.log), imu=args.imu or "")
+    ds.attrs.update(source=args.log, imu=args.imu or "", truth=args.truth or "")
     os.makedirs(args.out, exist_ok=True)
     nc = sj.write_netcdf(ds, os.path.join(args.out, "replay.nc"))
-    figure(ds, os.path.join(args.out, "replay.png"), args.log)
-
-    def rms(name):
-        d = np.hypot(ds[f"{name}_east"].values, ds[f"{name}_north"].values)
-        return float(np.sqrt(np.mean(d**2))) / ARCSEC
-
+    axes = sj.plot_replay(ds, title=f"Replay along {os.path.basename(args.log)}")
+    png = os.path.join(args.out, "replay.png")
+    axes[0].figure.savefig(png + ".tmp.png", dpi=120)  # atomic: render, rename
+    os.replace(png + ".tmp.png", png)
+    plt.close(axes[0].figure)
     print(
         f"design: z_M = {float(design.z_M):.6g} m, H0 = {float(design.H0):.6g} kg m^2/s"
     )
-    for model in ("linear", "nonlinear"):
-        print(f"  rms deviation, {model:9s} {rms(f'deviation_{model}'):12.2f} arcsec")
-    diff = np.hypot(
-        *(
-            ds[f"deviation_nonlinear_{a}"].values - ds[f"deviation_linear_{a}"].values
-            for a in ("east", "north")
-        )
-    )
-    print(f"  max |nonlinear - linear|  {diff.max() / ARCSEC:10.3f} arcsec")
-    if args.ensemble:
-        print(f"  rms reported sigma        {rms('deviation_sigma'):10.3f} arcsec")
-    say(f"wrote {nc} and replay.png")
+    for label, value in summary(ds).items():
+        print(f"  rms {label:26s} {value:12.3f} arcsec")
+    say(f"wrote {nc} and {png}")
     return 0
 
 

@@ -602,15 +602,22 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         **Arguments:**
 
         - `n`: number of draws (>= 1).
-        - `seed`: seed of NumPy's generator (draws are reproducible).
+        - `seed`: seed (>= 0) of NumPy's generators, one per channel (draws are
+            reproducible, and the first draws do not depend on `n`).
 
         **Returns:** (n, K, 3, 3) plane East, North, Up (axis 2) position,
         velocity, acceleration (axis 3) errors at the fixes [m, m/s, m/s^2],
         to be added to `states` (`perturbed`).
         """
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise ValueError(f"`n` must be an integer >= 1, got {n!r}.")
-        rng = np.random.default_rng(seed)
+        for name, value, low in (("n", n, 1), ("seed", seed, 0)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ValueError(
+                    f"`{name}` must be an integer >= {low}, got {value!r}."
+                )
+            if value < low:
+                raise ValueError(
+                    f"`{name}` must be an integer >= {low}, got {value!r}."
+                )
         times = np.asarray(self.times)
         K = times.shape[0]
         q_h, q_v = (float(q) for q in np.asarray(self.jerk_psd))
@@ -623,7 +630,11 @@ class SmoothedTrack(AbstractEarthFixedMotion):
             H = _horizontal_observation(m) if len(rows) == 2 else np.eye(1, 3)
             pb = _Problem(times, np.zeros((K, m)), R, H, len(rows))
             L = np.linalg.cholesky(R)
-            z = np.einsum("kij,kjb->kib", L, rng.standard_normal((K, m, n)))
+            # One stream per channel, drawn draw by draw (n, K, m): the first
+            # draws do not depend on n.
+            rng = np.random.default_rng([seed, len(rows)])
+            eps = np.moveaxis(rng.standard_normal((n, K, m)), 0, 2)
+            z = np.einsum("kij,kjb->kib", L, eps)
             xs, _, _ = _smooth(pb, q, z=z, noise=False)  # all draws at once
             for i, row in enumerate(rows):
                 out[:, :, row, :] = np.moveaxis(xs[:, 3 * i : 3 * i + 3], 2, 0)

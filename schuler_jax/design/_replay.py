@@ -6,7 +6,18 @@ drives the linear model (17) (`simulate_linear`) and the nonlinear model (8)
 the carrier and not by the nutation. The reconstructed kinematics are C^2 with
 a jump of the jerk at every fix, so the adaptive steps are clipped to land on
 the fixes (`diffrax.ClipStepSizeController(step_ts=...)`): each step then sees
-one polynomial piece, and the step-size controller never fights a kink.
+one polynomial piece, and the step-size controller never fights a kink. The
+embedded error estimate of `FastGyro` is pessimistic for (17) (its order-3
+partner errs by the forcing's fourth derivative while the order-4 step is
+exact to round-off): at the default tolerances a 1 Hz log takes one step per
+fix, and quartering the steps changes the deviation by ~1e-13 rad.
+
+**References.** Other motions (e.g. the known truth of a synthetic voyage,
+or `AtRest` at the first fix) are replayed through their exact states at
+the fixes (`SmoothedTrack.plane_states`) in the same batch as the ensemble:
+with the same interpolant between the fixes, and no second compilation. For
+the shipped voyage the truth replayed this way agrees with a direct
+simulation along its `Course` to 3e-14 rad.
 
 **How the uncertainty reaches the deviation.** The smoother's error given the
 true track is its smoothing bias $b$ plus its response $S\\varepsilon$ to the
@@ -79,7 +90,7 @@ def _member(track, motion, delta):
 
 
 @eqx.filter_jit
-def _linear(design, track, motion, deltas, ts, controller, max_steps):
+def _linear(design, track, motion, deltas, ts, controller, dt0, max_steps):
     def one(delta):
         sol = simulate_linear(
             design,
@@ -89,7 +100,7 @@ def _linear(design, track, motion, deltas, ts, controller, max_steps):
             saveat=diffrax.SaveAt(ts=ts),
             solver=FastGyro(project=False),
             stepsize_controller=controller,
-            dt0=jnp.minimum(0.1, ts[-1] - ts[0]),
+            dt0=dt0,
             max_steps=max_steps,
         )
         return sol.deviation, sol.stats["num_steps"]
@@ -101,7 +112,7 @@ def _linear(design, track, motion, deltas, ts, controller, max_steps):
 
 
 @eqx.filter_jit
-def _nonlinear(design, motion, ts, controller, max_steps):
+def _nonlinear(design, motion, ts, controller, dt0, max_steps):
     sol = simulate_nonlinear(
         design,
         motion,
@@ -109,7 +120,7 @@ def _nonlinear(design, motion, ts, controller, max_steps):
         ts[-1],
         saveat=diffrax.SaveAt(ts=ts),
         stepsize_controller=controller,
-        dt0=jnp.minimum(0.1, ts[-1] - ts[0]),
+        dt0=dt0,
         max_steps=max_steps,
     )
     return sol.deviation, sol.stats["num_steps"]
@@ -215,6 +226,8 @@ def replay(
         raise ValueError(f"`models` must be a subset of {MODELS}, got {models!r}.")
     if isinstance(ensemble, bool) or not isinstance(ensemble, int) or ensemble < 0:
         raise ValueError(f"`ensemble` must be an integer >= 0, got {ensemble!r}.")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"`seed` must be an integer >= 0, got {seed!r}.")
     references = dict(references or {})
     for name, ref in references.items():
         if not (isinstance(name, str) and name.isidentifier()) or name in MODELS:
@@ -249,8 +262,10 @@ def replay(
             controller, step_ts=jnp.asarray(inside)
         )
         max_steps = 16 * inside.shape[0] + 16384
+        dt0 = jnp.asarray(inside[0] - ts[0])  # the first step: to the first fix
     else:
         max_steps = 2**20
+        dt0 = jnp.asarray(min(0.1, ts[-1] - ts[0]))
     jts = jnp.asarray(ts)
     attrs = dict(
         title="gyro vertical replayed along a recorded voyage",
@@ -309,7 +324,9 @@ def replay(
             deltas = jnp.asarray(np.stack(rows))
         n = 1 if deltas is None else deltas.shape[0]
         say(f"linear model (17): {n} track{'s' if n > 1 else ''}")
-        dev, steps = _linear(design, track, motion, deltas, jts, controller, max_steps)
+        dev, steps = _linear(
+            design, track, motion, deltas, jts, controller, dt0, max_steps
+        )
         dev = np.asarray(dev)
         attrs["steps_linear"] = int(np.max(np.asarray(steps)))
         put_axes("deviation_linear", dev[0], "rad", "deviation, linear model (17)")
@@ -354,7 +371,7 @@ def replay(
 
     if "nonlinear" in models:
         say("nonlinear model (8)")
-        dev, steps = _nonlinear(design, simulated, jts, controller, max_steps)
+        dev, steps = _nonlinear(design, simulated, jts, controller, dt0, max_steps)
         attrs["steps_nonlinear"] = int(steps)
         put_axes(
             "deviation_nonlinear",

@@ -9,7 +9,8 @@ _AXES = (("east", "C0"), ("north", "C3"))
 def plot_replay(ds, axes=None, title: str | None = None):
     """Four panels of a `replay` dataset against time [min]: the deviation
     $d_E$ and $d_N$ of each model [mrad]; nonlinear minus linear [arcsec] with
-    the reported $\\pm 1\\sigma$ of the deviation (where the dataset has both);
+    the reported $\\pm 1\\sigma$ of the deviation (where the dataset has both)
+    and, with a reference named `truth`, the linear model's error against it;
     the Earth-relative acceleration [m/s^2] with its $\\pm 2\\sigma$ band (where
     it has one).
 
@@ -48,6 +49,15 @@ def plot_replay(ds, axes=None, title: str | None = None):
                 color=colour,
                 label=f"nonlinear - linear, {axis}",
             )
+        if f"deviation_truth_{axis}" in ds:
+            err = ds[f"deviation_linear_{axis}"] - ds[f"deviation_truth_{axis}"]
+            ax.plot(
+                minutes,
+                err.values / _ARCSEC,
+                ":",
+                color=colour,
+                label=f"linear: track - truth, {axis}",
+            )
         if f"deviation_sigma_{axis}" in ds:
             s = ds[f"deviation_sigma_{axis}"].values / _ARCSEC
             ax.fill_between(
@@ -61,7 +71,7 @@ def plot_replay(ds, axes=None, title: str | None = None):
             )
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_ylabel("deviation [arcsec]")
-    ax.set_title("Model difference against the track's uncertainty")
+    ax.set_title("Model difference and error against the track's uncertainty")
     if ax.has_data():
         ax.legend(fontsize=8, ncol=2)
     ax = axes[3]
