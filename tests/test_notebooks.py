@@ -10,8 +10,11 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs(path, tmp_path):
+def test_notebook_runs(path, tmp_path, monkeypatch):
     nb = nbformat.read(path, as_version=4)
+    # Notebooks that read the shipped example data (examples/) find the
+    # repository here: the kernel inherits the environment, not the folder.
+    monkeypatch.setenv("SCHULER_JAX_ROOT", str(path.parent.parent))
     # Executed in a temporary folder, so that the figures it saves (to
     # ./figures) never overwrite the committed ones: a test run leaves the
     # checkout clean. The executed copy is discarded.
