@@ -7,10 +7,10 @@ the carrier and not by the nutation. The reconstructed kinematics are C^2 with
 a jump of the jerk at every fix, so the adaptive steps are clipped to land on
 the fixes (`diffrax.ClipStepSizeController(step_ts=...)`): each step then sees
 one polynomial piece, and the step-size controller never fights a kink. The
-embedded error estimate of `FastGyro` is pessimistic for (17) (its order-3
-partner errs by the forcing's fourth derivative while the order-4 step is
-exact to round-off): at the default tolerances a 1 Hz log takes one step per
-fix, and quartering the steps changes the deviation by ~1e-13 rad.
+embedded error estimate of `FastGyro` is pessimistic for (17): on the shipped
+voyage an absolute tolerance of 1e-12 takes 5.6 steps per fix, yet one step
+per fix (the defaults here) agrees with them, and with constant steps of a
+quarter of a fix interval, to 1e-13 rad.
 
 **References.** Other motions (e.g. the known truth of a synthetic voyage,
 or `AtRest` at the first fix) are replayed through their exact states at
