@@ -1,6 +1,7 @@
 """Design: frequency- and time-domain objectives behind one interface, design
-spaces, the optax optimisation loop, vectorised parameter studies, the
-constraints of parameter fields, and atomic writers of results.
+spaces, the optax optimisation loop, vectorised parameter studies, replays along
+recorded voyages, the constraints of parameter fields, and atomic writers of
+results.
 """
 
 from .._constraints import Constraint as Constraint, constraints_of as constraints_of
@@ -37,6 +38,7 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )
+from ._replay import replay as replay
 from ._scenarios import (
     default_time_objective as default_time_objective,
     default_time_scenarios as default_time_scenarios,
