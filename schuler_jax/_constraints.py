@@ -131,6 +131,8 @@ def _multiple(bound) -> tuple[float, str] | None:
     if not isinstance(bound, str):
         return None
     m = _MULTIPLE.match(bound)
+    if m is None:
+        return None
     return (1.0 if m[1] is None else float(m[1])), m[2]
 
 

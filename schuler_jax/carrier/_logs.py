@@ -171,10 +171,11 @@ class VoyageLog:
                 f"`span` = {span:g} s keeps fewer than 2 samples (the second is at "
                 f"t = {self.times[1]:.6g} s)."
             )
-        cut = {
-            name: None if getattr(self, name) is None else getattr(self, name)[:n]
-            for name in ("times", "lat", "lon", *_OPTIONAL)
-        }
+        cut = {}
+        for name in ("times", "lat", "lon", *_OPTIONAL):
+            value = getattr(self, name)
+            cut[name] = None if value is None else value[:n]
+        assert self.places is not None  # filled in __post_init__
         return dataclasses.replace(self, **cut, places=self.places[:n])
 
     def recorded_track(self, earth=None):

@@ -640,7 +640,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         times = np.asarray(self.times)
         K = times.shape[0]
         q_h, q_v = (float(q) for q in np.asarray(self.jerk_psd))
-        axes = [(np.asarray(self.horizontal_noise_cov), q_h, (0, 1))]
+        axes: list[tuple[np.ndarray, float, tuple[int, ...]]] = [
+            (np.asarray(self.horizontal_noise_cov), q_h, (0, 1))
+        ]
         if self.vertical_noise_cov is not None:
             axes.append((np.asarray(self.vertical_noise_cov), q_v, (2,)))
         out = np.zeros((n, K, 3, 3))

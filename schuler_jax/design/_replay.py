@@ -310,6 +310,7 @@ def replay(
     if "linear" in models:
         deltas = None
         if ensemble or references:
+            assert isinstance(track, SmoothedTrack)  # checked above
             # The batch: the track, each reference, then (with an ensemble)
             # the bias-corrected track and the noise draws.
             rows = [np.zeros(np.shape(track.states))]
@@ -359,6 +360,7 @@ def replay(
             )
             attrs["uncertainty"] = _UNCERTAINTY
             if motion is None:
+                assert isinstance(track, SmoothedTrack)  # an ensemble needs one
                 sd = np.asarray(track.acceleration_sigma)
                 times = np.asarray(track.times)
                 put_axes(
