@@ -1,15 +1,18 @@
 """The gyro-pendulum: its design parameters, the closed forms of Magnus
 (1966) (modes (18)/(19), tuning (11), (25), (26)), the linear model (17) in
 its three forms, the nonlinear model (8) with the fast-gyro solver, and the
-comparison of the two.
+comparison of the two; with the damping, erection and velocity correction of
+real instruments in every one of them (physics.md, section 1b).
 """
 
 from ._closed_forms import (
     Modes as Modes,
     Tuning as Tuning,
+    acceleration_brackets as acceleration_brackets,
     body_pendulum_period as body_pendulum_period,
     body_pendulum_stable as body_pendulum_stable,
     body_pendulum_tuning as body_pendulum_tuning,
+    complex_roots as complex_roots,
     fast_gyro_modes as fast_gyro_modes,
     fast_gyro_tuning as fast_gyro_tuning,
     modes as modes,
@@ -55,4 +58,7 @@ from ._nonlinear import (
     SphereField as SphereField,
     forcing as forcing,
     simulate_nonlinear as simulate_nonlinear,
+)
+from ._torques import (
+    VelocityMeasurementError as VelocityMeasurementError,
 )

@@ -26,6 +26,16 @@ and acceleration (complex, transported frame). The three pieces (17) drops:
 - **higher order**: everything of second and higher order in $d$ (relative
   size $|d|^2$), which is what remains between (8) and the model above.
 
+**Damping, erection, velocity correction** (physics.md 1b) enter all four
+linear models through the one field of (17) (`_torques.linear_torque`):
+$-c\dot d + i\kappa\sigma(d - \dot v/g_a) - is(H_0/r)(v + \delta v)$, with the
+same switches: $g_a = g(r) + \dot v\cdot n$ is the radial specific force
+($\dot v\cdot n = \ddot r - |v|^2/r$: speed adds $-|v|^2/r$, heave $g(r)$ and
+$\ddot r$) and $1/r$ the corrector's. To first order in $d$ with exact
+kinematics that is the torques' part of (8) (module docstring of `_torques`)
+except for terms of second order in the apparent vertical's tilt
+$|\dot v_h|/g$, which with erection join `higher_order`.
+
 A fourth, separate error is the **frame twist**: (17) written in geographic
 East/North axes, which turn about the vertical at
 $w_z = (\Omega + \dot\lambda)\sin\varphi$, misses terms of relative size
@@ -54,6 +64,7 @@ from ._design import GyroPendulum
 from ._initial import nonlinear_initial_state
 from ._linear import _default_dt0, _Field, _initial_state
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
+from ._torques import VelocityMeasurementError
 
 # Rows of effect switches (speed, heave, transported frame) for the four
 # linear models: (17); (17) + speed; (17) + speed + heave; (17) in East/North.
@@ -76,7 +87,8 @@ class ModelComparison(eqx.Module):
         turning of the vertical) adds to (17).
     - `heave`: what the heave modulation of k ($m z_M\\ddot r$, $g(r)$) adds.
     - `higher_order`: the rest, $O(|d|^2)$ relative: (8) minus the
-        first-order model with exact kinematics.
+        first-order model with exact kinematics (with erection, also terms of
+        second order in the apparent vertical's tilt $|\\dot v_h|/g$).
     - `frame_twist`: (17) applied in East/North axes (no twist terms) minus
         (17) in the transported frame: the error of mixing the two frames.
     - `max_speed_ratio`: $\\max|v|/\\sqrt{gR}$ [-]; `max_deviation`: $\\max|d|$ of
@@ -143,6 +155,7 @@ def compare_models(
     ),
     max_steps: int = 2**20,
     throw: bool = True,
+    measurement_error: VelocityMeasurementError | None = None,
 ) -> ModelComparison:
     """Run the nonlinear model (8) and the linear model (17) on one scenario,
     from the same initial state, and split their difference into the effects
@@ -165,6 +178,11 @@ def compare_models(
         vmapped `diffeqsolve`); tight by default, since the terms compared are
         1e-3 of the deviation or less.
     - `max_steps`, `throw`: as diffrax; with `throw=True` a failed solve raises.
+    - `measurement_error`: the corrector's velocity measurement error
+        (`VelocityMeasurementError`), the same in both models, or `None`.
+
+    The design's damping, erection and velocity correction act in both models
+    (module docstring), so the split stays exact.
 
     **Returns:** a `ModelComparison`.
     """
@@ -178,7 +196,8 @@ def compare_models(
     if is_concrete(md.stable) and not bool(md.stable):
         raise ValueError(
             "`design` is unstable (H0^2 + 4 A k < 0, or k <= 0 with H0 = 0, "
-            "Magnus eq. 18): neither model has a bounded solution."
+            "Magnus eq. 18, or a mode grows under damping and erection): neither "
+            "model has a bounded solution. Here: " + md.verdict()
         )
     return _compare(
         design,
@@ -193,6 +212,7 @@ def compare_models(
         linear_controller,
         max_steps,
         throw,
+        measurement_error,
     )
 
 
@@ -210,6 +230,7 @@ def _compare(
     linear_controller,
     max_steps,
     throw,
+    measurement_error,
 ):
     earth = motion.earth
     t0, t1 = ts[0], ts[-1]
@@ -234,7 +255,7 @@ def _compare(
             ]
         )
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_Field(design, motion, switches)),
+            diffrax.ODETerm(_Field(design, motion, switches, measurement_error)),
             linear_solver,
             t0,
             t1,
@@ -275,6 +296,7 @@ def _compare(
         edot0=edot0,
         max_steps=max_steps,
         throw=throw,
+        measurement_error=measurement_error,
         **kwargs,
     )
     speed = jax.vmap(lambda t: jnp.linalg.norm(motion.velocity(t)))(ts)

@@ -1,4 +1,8 @@
-"""Parameters of a gyro-pendulum (Lotkreisel) or body pendulum."""
+"""Parameters of a gyro-pendulum (Lotkreisel) or body pendulum, with the three
+torques of real gyro verticals (physics.md, section 1b)."""
+
+import math
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -23,6 +27,33 @@ class GyroPendulum(eqx.Module):
     - `H0`: the conserved axial component of angular momentum [kg m^2/s], almost
         all of it rotor spin, $H_0 = C_R \\Omega_R$. `H0 = 0` is the body pendulum.
 
+    Beyond Magnus (his assumption 4: no damping, no torques but gravity and the
+    suspension point's acceleration), three torques of real instruments
+    (physics.md, section 1b; `schuler_jax.gyro` applies them in every model).
+    All default to zero, and then every number of the undamped model is
+    unchanged, bit for bit:
+
+    - `damping`: viscous damping $c$ of the axis's angular velocity relative
+        to the local-level (non-twisting) frame [N m s], $\\ge 0$. Linear:
+        $+c\\dot d$ on the left of (17).
+    - `erection`: erection gain $\\kappa$ towards the apparent vertical (the
+        direction of the specific force, as a level on the float senses it)
+        [N m/rad], $\\ge 0$. For $H_0 > 0$ it moves the axis towards the
+        apparent vertical at $(\\kappa/H_0)|e - n_a|$ (for $H_0 < 0$ it drives
+        it away: wire the erection for the spin sense). Linear:
+        $-i\\kappa(d - \\dot v/g)$ on the left of (17). Without enough nutation
+        damping it makes the nutation grow (`modes` says so).
+    - `erection_limit`: saturation $\\delta_0$ of the erection [rad], $> 0$, or
+        `inf` (default: none): the torque's magnitude is capped at
+        $\\kappa\\delta_0$ (a liquid switch, a torque motor at its limit). The
+        time-domain models (`simulate_nonlinear`, `simulate_linear`) carry it;
+        the closed form and the frequency response use the linear gain.
+    - `velocity_correction`: the corrector's gain $s$ [-], in $[0, 2]$: the
+        torque $H_0\\dot n_c$ is computed from a measured velocity
+        $v_c = s\\,(v + \\delta v)$ (0: no corrector; 1: perfect; $\\delta v$
+        the measurement error, `VelocityMeasurementError`, time domain only). Linear:
+        the velocity term $i(H_0/R)v$ of (17) becomes $i(1 - s)(H_0/R)v$.
+
     Every field is a float64 scalar array, so a design can be differentiated
     (`jax.grad`) and batched: build a batch with
     `jax.vmap(lambda z: GyroPendulum(m, A, C, z, H0))(z_values)`.
@@ -33,6 +64,19 @@ class GyroPendulum(eqx.Module):
     C: Scalar
     z_M: Scalar
     H0: Scalar
+    damping: Scalar
+    erection: Scalar
+    erection_limit: Scalar
+    velocity_correction: Scalar
+
+    # The range of each field of beyond-Magnus torques, stated once: the
+    # constructor, `replace` and the command line read it.
+    TORQUE_RANGES: ClassVar[dict[str, str]] = {
+        "damping": ">= 0 N m s",
+        "erection": ">= 0 N m/rad",
+        "erection_limit": "> 0 rad, or inf (no saturation)",
+        "velocity_correction": "in [0, 2] (0: no corrector, 1: perfect)",
+    }
 
     def __init__(
         self,
@@ -41,6 +85,11 @@ class GyroPendulum(eqx.Module):
         C: ScalarLike,
         z_M: ScalarLike = 0.0,
         H0: ScalarLike = 0.0,
+        *,
+        damping: ScalarLike = 0.0,
+        erection: ScalarLike = 0.0,
+        erection_limit: ScalarLike = math.inf,
+        velocity_correction: ScalarLike = 0.0,
     ):
         self.m = positive("m", m, "kg")
         self.A = positive("A", A, "kg m^2")
@@ -53,6 +102,27 @@ class GyroPendulum(eqx.Module):
         )
         self.z_M = finite("z_M", z_M, "m")
         self.H0 = finite("H0", H0, "kg m^2/s")
+        ranges = self.TORQUE_RANGES
+        c = as_scalar("damping", damping)
+        self.damping = check(
+            "damping", c, jnp.isfinite(c) & (c >= 0), ranges["damping"]
+        )
+        kappa = as_scalar("erection", erection)
+        self.erection = check(
+            "erection", kappa, jnp.isfinite(kappa) & (kappa >= 0), ranges["erection"]
+        )
+        lim = as_scalar("erection_limit", erection_limit)
+        # inf is allowed (no saturation); NaN fails the comparison.
+        self.erection_limit = check(
+            "erection_limit", lim, lim > 0, ranges["erection_limit"]
+        )
+        s = as_scalar("velocity_correction", velocity_correction)
+        self.velocity_correction = check(
+            "velocity_correction",
+            s,
+            jnp.isfinite(s) & (s >= 0) & (s <= 2),
+            ranges["velocity_correction"],
+        )
 
     @classmethod
     def from_rotor(
@@ -66,6 +136,10 @@ class GyroPendulum(eqx.Module):
         housing_A: ScalarLike = 0.0,
         housing_C: ScalarLike = 0.0,
         z_M: ScalarLike = 0.0,
+        damping: ScalarLike = 0.0,
+        erection: ScalarLike = 0.0,
+        erection_limit: ScalarLike = math.inf,
+        velocity_correction: ScalarLike = 0.0,
     ) -> "GyroPendulum":
         """A gyro-pendulum from its rotor and housing, with $H_0 = C_R \\Omega_R$.
 
@@ -78,6 +152,8 @@ class GyroPendulum(eqx.Module):
         - `spin`: rotor spin rate relative to the housing [rad/s] (the housing
             is taken not to turn about its axis).
         - `z_M`: distance of the common centre of mass below A [m].
+        - `damping`, `erection`, `erection_limit`, `velocity_correction`: the
+            torques of real instruments, as in the constructor.
         """
         rotor_C = as_scalar("rotor_C", rotor_C)
         parts = {
@@ -101,6 +177,10 @@ class GyroPendulum(eqx.Module):
             C=rotor_C + vals["housing_C"],
             z_M=z_M,
             H0=rotor_C * spin,
+            damping=damping,
+            erection=erection,
+            erection_limit=erection_limit,
+            velocity_correction=velocity_correction,
         )
 
     @classmethod
@@ -125,9 +205,31 @@ class GyroPendulum(eqx.Module):
             z_M=z_M,
         )
 
+    @property
+    def undamped(self):
+        """Whether the modes are Magnus's (no damping, no erection): then the
+        roots of the characteristic equation are real (or a conjugate pair)."""
+        return (self.damping == 0) & (self.erection == 0)
+
     def replace(self, **fields) -> "GyroPendulum":
         """A copy with some fields changed (and validated again), e.g. `replace(z_M=z)`."""
-        kw = dict(m=self.m, A=self.A, C=self.C, z_M=self.z_M, H0=self.H0)
+        kw = dict(
+            m=self.m,
+            A=self.A,
+            C=self.C,
+            z_M=self.z_M,
+            H0=self.H0,
+            damping=self.damping,
+            erection=self.erection,
+            erection_limit=self.erection_limit,
+            velocity_correction=self.velocity_correction,
+        )
+        unknown = set(fields) - set(kw)
+        if unknown:
+            raise ValueError(
+                f"`replace`: {sorted(unknown)} are not fields of GyroPendulum; "
+                f"its fields are {list(kw)}."
+            )
         kw.update(fields)
         return GyroPendulum(**kw)
 

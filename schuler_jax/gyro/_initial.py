@@ -14,9 +14,10 @@ import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
 from .._custom_types import ScalarLike, Vector3
-from .._frames import as_complex, cis
+from .._frames import cis
 from ..carrier import AbstractMotion, Earth, local_axes
 from ._closed_forms import stiffness
+from ._complex import cdiv
 from ._design import GyroPendulum
 
 
@@ -24,8 +25,23 @@ def velocity_term(design: GyroPendulum, earth: Earth, v) -> Complex[Array, "..."
     """The velocity term $iH_0v/(Rk)$ of Magnus (1966) eq. (24) [rad]: the
     steady deviation that the Earth's rotation and the carrier's speed cause
     (the "Fahrtfehler"), for a complex horizontal velocity `v` [m/s] in any
-    horizontal frame (the result is in the same frame)."""
-    return 1j * as_complex(design.H0 / (earth.R * stiffness(design, earth))) * v
+    horizontal frame (the result is in the same frame).
+
+    With a velocity corrector of gain $s$ and erection $\\kappa$ (physics.md
+    1b) it is $i(1 - s)H_0 v/(R(k - i\\kappa))$: the corrector removes the
+    fraction $s$, and the erection both shrinks what is left (to
+    $\\approx (1 - s)H_0|v|/(R\\kappa)$ for $\\kappa \\gg k$) and turns it. (It
+    is $-i(1 - s)(H_0/R)v/(A\\omega_1\\omega_2)$, the term that (24) splits off,
+    since $A\\omega_1\\omega_2 = -(k - i\\kappa)$.) Damping leaves it unchanged.
+    """
+    q = (1 - design.velocity_correction) * design.H0
+    k = stiffness(design, earth)
+    # cdiv: with kappa = 0 exactly H0/(R k), as without erection.
+    coef = cdiv(
+        jax.lax.complex(q, jnp.zeros_like(q)),
+        jax.lax.complex(earth.R * k, -earth.R * design.erection),
+    )
+    return 1j * coef * v
 
 
 def quasi_steady_state(
@@ -33,7 +49,8 @@ def quasi_steady_state(
 ) -> tuple[Complex[Array, ""], Complex[Array, ""]]:
     """Initial state of (17) with no free oscillation, eq. (23) with
     $d^*_{10} = d^*_{20} = 0$: $d(t_0) = iH_0 v_0/(Rk)$, $\\dot d(t_0) = 0$
-    (transported frame) [rad, rad/s].
+    (transported frame) [rad, rad/s] (with a corrector and erection,
+    $d(t_0)$ = `velocity_term`, $i(1 - s)H_0v_0/(R(k - i\\kappa))$).
 
     Starting here, (24) holds with only the velocity and acceleration terms: no
     spurious Schuler (precession) or nutation oscillation is excited at $t_0$.

@@ -18,6 +18,11 @@ explicit forms are implemented:
 Heave ($|R|$ not constant) is handled by evaluating gravity at the actual
 radius: $g \\to \\mu/|R|^2$ and $3g/R \\to 3\\mu/|R|^3$.
 
+The torques of real instruments (damping, erection, velocity correction;
+physics.md 1b, `schuler_jax.gyro._torques`) enter both forms as a torque $M$
+perpendicular to $e$: $+M \\times e$ on the right of (8) in `SphereField`,
+$\\dot H = e \\times F + M$ in `GyroField`. All three zero: Magnus's (8).
+
 The comparison with the linear model (17) (stiffness change $|v|^2/(gR)$,
 $|d|^2$ terms, heave modulation of k, frame twist) needs `schuler_jax._linear`;
 its hook is `NonlinearSolution.deviation` (complex $d_E + i d_N$, the same
@@ -38,6 +43,7 @@ from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
+from ._torques import VelocityMeasurementError, torque_from
 
 
 class NonlinearResults(dfx.RESULTS):  # pyright: ignore
@@ -46,7 +52,9 @@ class NonlinearResults(dfx.RESULTS):  # pyright: ignore
     unstable_design = (
         "The design is unstable: H0^2 + 4 A k < 0 (or k <= 0 with H0 = 0), with "
         "k = m g z_M - (3g/R)(C - A) (Magnus (1966), eqs. 12, 18: the modes are not "
-        "real). Raise z_M, lower C, or spin the rotor faster."
+        "real), or with damping and erection a mode grows (Im w < 0; see "
+        "`modes(design).verdict()`). Raise z_M, lower C, spin the rotor faster, or "
+        "damp the nutation (damping > erection/omega_1)."
     )
     deviation_bound_exceeded = (
         "The deviation |e - n| grew past `max_deviation`: the indicator has toppled "
@@ -64,17 +72,28 @@ def _frame(motion: AbstractMotion, t) -> tuple[Vector3, Scalar, Vector3]:
     return R, r, R / r
 
 
-def kinematics(motion: AbstractMotion, t: ScalarLike) -> Float[Array, " 7"]:
+def kinematics(
+    motion: AbstractMotion,
+    t: ScalarLike,
+    measurement_error: VelocityMeasurementError | None = None,
+) -> Float[Array, " 13"]:
     r"""What eq. (8) needs of the motion at time `t`, packed as one array:
-    $(n, |R|, \dot v)$ (unit radial vector, radius [m], inertial acceleration
-    of A [m/s^2])."""
+    $(n, |R|, \dot v, v, \delta v)$ (unit radial vector, radius [m], inertial
+    acceleration [m/s^2] and velocity [m/s] of A, and the corrector's velocity
+    measurement error [m/s], zero without a `measurement_error`)."""
     _, r, n = _frame(motion, t)
-    return jnp.concatenate([n, r[None], motion.acceleration(t)])
+    v = motion.velocity(t)
+    if measurement_error is None:
+        dv = jnp.zeros(3)
+    else:
+        _, east, north = local_axes(motion, t)
+        dv = measurement_error.inertial(t, east, north)
+    return jnp.concatenate([n, r[None], motion.acceleration(t), v, dv])
 
 
 def forcing_from(design: GyroPendulum, earth, kin, e: Vector3) -> Vector3:
     """`forcing` from packed `kinematics`."""
-    n, r, vdot = kin[:3], kin[3], kin[4:]
+    n, r, vdot = kin[:3], kin[3], kin[4:7]
     g = earth.mu / r**2
     en = jnp.dot(e, n)
     radial = design.m * g * design.z_M - (3 * g / r) * (design.C - design.A) * en
@@ -103,19 +122,25 @@ def forcing(
 class SphereField(eqx.Module):
     """Eq. (8) of Magnus (1966) as an explicit ODE on the unit sphere, state
     $(e, \\dot e)$:
-    $A \\ddot e = (I - e e^T) F - H_0 (\\dot e \\times e) - A |\\dot e|^2 e$,
-    i.e. $k(t) = A |\\dot e|^2 + F \\cdot e$, the constraint force (never a free k).
+    $A \\ddot e = (I - e e^T) F - H_0 (\\dot e \\times e) - A |\\dot e|^2 e
+    + M \\times e$,
+    i.e. $k(t) = A |\\dot e|^2 + F \\cdot e$, the constraint force (never a free k),
+    and $M \\perp e$ the torque of damping, erection and velocity correction
+    (physics.md 1b; zero for Magnus's device).
 
     **Arguments:**
 
     - `design`: the `GyroPendulum`.
     - `motion`: an `AbstractMotion` of the suspension point.
+    - `measurement_error`: the corrector's measurement error (`VelocityMeasurementError`),
+        or `None`.
 
     Called as a diffrax vector field `field(t, (e, edot), args)`.
     """
 
     design: GyroPendulum
     motion: AbstractMotion
+    measurement_error: VelocityMeasurementError | None = None
 
     def __call__(self, t, y, args):
         del args
@@ -124,39 +149,56 @@ class SphereField(eqx.Module):
         F = forcing(d, self.motion, t, e)
         k = d.A * jnp.dot(edot, edot) + jnp.dot(F, e)
         eddot = (F - d.H0 * jnp.cross(edot, e) - k * e) / d.A
-        return (edot, eddot)
+        # The torques from their own evaluation of the kinematics, behind a
+        # barrier: sharing no value with Magnus's terms above keeps XLA's
+        # fusion of those (and with it its FMA contractions) as it was without
+        # the torques, so with all three zero his numbers stay bit for bit.
+        t_, e_, edot_ = jax.lax.optimization_barrier((t, e, edot))
+        kin = kinematics(self.motion, t_, self.measurement_error)
+        M = torque_from(d, self.motion.earth, kin, e_, jnp.cross(e_, edot_))
+        return (edot, eddot + jnp.cross(M, e_) / d.A)
 
 
 class GyroField(AbstractSplitField):
     """Eq. (8) of Magnus (1966) in angular-momentum form, state $(e, H)$ with
     $H = H_0 e + A (e \\times \\dot e)$ (angular momentum about A):
-    $\\dot e = (H \\times e)/A$, $\\dot H = e \\times F(e, t)$.
+    $\\dot e = (H \\times e)/A$, $\\dot H = e \\times F(e, t) + M$, with $M \\perp e$
+    the torque of damping, erection and velocity correction (physics.md 1b),
+    whose damping reads the axis's rate as $e \\times \\dot e = (H - H_0 e)/A$.
     Both $|e| = 1$ and $H \\cdot e = H_0$ are exact invariants.
 
     **Arguments:**
 
     - `design`: the `GyroPendulum`.
     - `motion`: an `AbstractMotion` of the suspension point.
+    - `measurement_error`: the corrector's measurement error (`VelocityMeasurementError`),
+        or `None`.
     """
 
     design: GyroPendulum
     motion: AbstractMotion
+    measurement_error: VelocityMeasurementError | None = None
 
-    def kinematics(self, t) -> Float[Array, " 7"]:
-        """The time-only part, `kinematics(motion, t)`; `FastGyro` evaluates it
-        once per stage time, batched, instead of once per stage."""
-        return kinematics(self.motion, t)
+    def kinematics(self, t) -> Float[Array, " 13"]:
+        """The time-only part, `kinematics(motion, t, measurement_error)`;
+        `FastGyro` evaluates it once per stage time, batched, instead of once
+        per stage."""
+        return kinematics(self.motion, t, self.measurement_error)
 
     def rate(self, y, kin):
         """The right-hand side from the state and the packed kinematics."""
         e, H = y
-        F = forcing_from(self.design, self.motion.earth, kin, e)
-        return (jnp.cross(H, e) / self.design.A, jnp.cross(e, F))
+        d = self.design
+        earth = self.motion.earth
+        F = forcing_from(d, earth, kin, e)
+        M = torque_from(d, earth, kin, e, (H - d.H0 * e) / d.A)
+        return (jnp.cross(H, e) / d.A, jnp.cross(e, F) + M)
 
 
 def is_stable(design: GyroPendulum, motion: AbstractMotion):
     r"""Whether the design is stable at rest (`modes(...).stable`, eq. 18):
-    $H_0^2 + 4 A k \ge 0$ for a gyro, $k > 0$ for a body pendulum."""
+    $H_0^2 + 4 A k \ge 0$ for a gyro, $k > 0$ for a body pendulum; with
+    damping or erection, no mode grows."""
     return modes(design, motion.earth).stable
 
 
@@ -232,6 +274,8 @@ def simulate_nonlinear(
     e0: Vector3 | None = None,
     edot0: Vector3 | None = None,
     max_deviation: ScalarLike = 1.0,
+    measurement_error: VelocityMeasurementError | None = None,
+    allow_unstable: bool = False,
 ) -> NonlinearSolution:
     """Simulate the nonlinear gyro-pendulum, Magnus (1966), eq. (8), for any
     motion of the suspension point.
@@ -261,6 +305,15 @@ def simulate_nonlinear(
         `e0` is normalised; the radial part of `edot0` is removed.
     - `max_deviation`: bound on $|e - n|$ [rad-like chord] beyond which the
         run stops with `deviation_bound_exceeded`. Default 1.
+    - `measurement_error`: the error of the velocity the corrector measures
+        (`VelocityMeasurementError`; used with the design's `velocity_correction`), or
+        `None` (an exact measured velocity).
+    - `allow_unstable`: integrate an unstable design anyway (to watch a mode
+        grow, e.g. the nutation under erection without damping); the result is
+        then not marked `unstable_design`. Default `False`.
+
+    The design's damping, erection and velocity correction (physics.md 1b)
+    act in both forms of (8) (`GyroField`, `SphereField`).
 
     **Returns:**
 
@@ -284,10 +337,14 @@ def simulate_nonlinear(
     if not isinstance(saveat.subs, dfx.SubSaveAt) or saveat.subs.steps or saveat.dense:
         raise ValueError("`saveat` must save `y` at `ts` and/or `t1` only.")
     gyro_form = isinstance(solver, FastGyro)
-    stable = is_stable(design, motion)
+    stable = is_stable(design, motion) | allow_unstable
     if throw and is_concrete(stable) and not bool(stable):
         # Refuse before integrating: an unstable design diverges, slowly.
-        raise ValueError(NonlinearResults[NonlinearResults.unstable_design])
+        raise ValueError(
+            NonlinearResults[NonlinearResults.unstable_design]
+            + " Here: "
+            + modes(design, motion.earth).verdict()
+        )
 
     if e0 is None and edot0 is None:
         e0_, edot0_ = nonlinear_quasi_steady_state(design, motion, t0)
@@ -299,10 +356,10 @@ def simulate_nonlinear(
         edot0_ = edot0_ - jnp.dot(edot0_, e0_) * e0_
     A, H0 = design.A, design.H0
     if gyro_form:
-        field = GyroField(design, motion)
+        field = GyroField(design, motion, measurement_error)
         y0 = (e0_, H0 * e0_ + A * jnp.cross(e0_, edot0_))
     else:
-        field = SphereField(design, motion)
+        field = SphereField(design, motion, measurement_error)
         y0 = (e0_, edot0_)
 
     max_dev = jnp.asarray(max_deviation, dtype=float)
