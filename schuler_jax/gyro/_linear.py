@@ -129,8 +129,19 @@ def transfer_function(
     den = jax.lax.complex(k * P + kappa * P_im, k * P_im - kappa * P)
     acc = cdiv(num, den)
     meas = cdiv(jax.lax.complex(zero, -sv * H0 / R + zero), jax.lax.complex(P, P_im))
+    # The total directly, [m z_M - A/R - i kappa/g + (1 - s) H0/(RW)]/P(W):
+    # vel + acc cancel to a relative accuracy eps |P|/|k|, lost where k is
+    # small and |W| large (by 1e11 at z_M = A/(mR)). Magnus's undamped,
+    # uncorrected total stays vel + acc, his numbers bit for bit.
+    direct = cdiv(
+        jax.lax.complex(pend + qH / (R * W_safe), -kappa / g + zero),
+        jax.lax.complex(P, P_im),
+    )
+    direct = jnp.where(W != 0, direct, vel + acc)
+    legacy = design.undamped & (sv == 0)
+    total = jnp.where(legacy, vel + acc, direct)
     return TransferFunction(
-        total=vel + acc, velocity=vel, acceleration=acc, measurement=meas
+        total=total, velocity=vel, acceleration=acc, measurement=meas
     )
 
 

@@ -75,19 +75,22 @@ class VelocityMeasurementError(eqx.Module):
     - `bias`: $b$, East + i North [m/s] (complex, or real for East only).
     - `W`: the noise lines' signed angular frequencies [rad/s], shape `(n,)`.
     - `c`: their complex amplitudes [m/s], shape `(n,)`.
+
+    (Stored as real East/North pairs: `bias` shape `(2,)`, `c` `(n, 2)`.)
     """
 
-    bias: Complex[Array, ""]
+    bias: Float[Array, " 2"]
     W: Float[Array, " lines"]
-    c: Complex[Array, " lines"]
+    c: Float[Array, "lines 2"]
 
     def __init__(self, bias: complex = 0.0, W=(), c=()):
         b = jnp.asarray(bias, dtype=jnp.complex128)
         if b.shape != ():
             raise ValueError(f"`bias` must be a complex scalar, got shape {b.shape}.")
-        self.bias = check(
-            "bias", b, jnp.isfinite(b.real) & jnp.isfinite(b.imag), "complex [m/s]"
-        )
+        # Stored as real pairs (East, North): the module travels inside the
+        # vector field that diffrax integrates, which warns on complex leaves.
+        b = jnp.stack([b.real, b.imag])
+        self.bias = check("bias", b, jnp.all(jnp.isfinite(b)), "complex [m/s]")
         W = jnp.atleast_1d(as_float("W", W))
         c = jnp.atleast_1d(jnp.asarray(c, dtype=jnp.complex128))
         if W.ndim != 1 or W.shape != c.shape:
@@ -96,9 +99,8 @@ class VelocityMeasurementError(eqx.Module):
                 f"shapes {W.shape} and {c.shape}."
             )
         self.W = check("W", W, jnp.all(jnp.isfinite(W)), "real [rad/s]")
-        self.c = check(
-            "c", c, jnp.all(jnp.isfinite(c.real) & jnp.isfinite(c.imag)), "[m/s]"
-        )
+        c = jnp.stack([c.real, c.imag], axis=-1)
+        self.c = check("c", c, jnp.all(jnp.isfinite(c)), "complex [m/s]")
 
     @classmethod
     def gauss_markov(
@@ -152,8 +154,9 @@ class VelocityMeasurementError(eqx.Module):
         r"""$\delta v(t)$, East + i North [m/s]."""
         t = jnp.asarray(t, dtype=float)
         ph = self.W * t
-        lines = jnp.sum(self.c * jax.lax.complex(jnp.cos(ph), jnp.sin(ph)))
-        return self.bias + lines
+        c = jax.lax.complex(self.c[:, 0], self.c[:, 1])
+        lines = jnp.sum(c * jax.lax.complex(jnp.cos(ph), jnp.sin(ph)))
+        return jax.lax.complex(self.bias[0], self.bias[1]) + lines
 
     def inertial(self, t: ScalarLike, east: Vector3, north: Vector3) -> Vector3:
         """$\\delta v(t)$ as an inertial 3-vector [m/s], from the local East and
