@@ -96,6 +96,39 @@ def test_small_amplitude_limit_residual_is_third_order(still):
     assert diffs[0] / peaks[0] < 1e-5
 
 
+def test_small_amplitude_limit_with_damping_erection_and_correction(still):
+    # The same limit with all three torques of physics.md 1b on, and the
+    # corrector's measured velocity carrying an error of its own (a bias and
+    # a line), everything scaled by eps. The torques enter both models the same
+    # way, so the split stays exact, and (8) - (17) still falls like eps^3:
+    # the erection's apparent vertical adds terms of second order in its tilt
+    # |vdot_h|/g ~ eps, the same order as |d|^2.
+    design = _gyro(still, mistune=1.5).replace(
+        damping=2e-3, erection=2e-3, velocity_correction=0.5
+    )
+    assert bool(sj.modes(design, still).stable)
+    ts = jnp.linspace(0.0, 400.0, 201)
+    peaks, diffs = [], []
+    for eps in (1.0, 0.5, 0.25):
+        err = sj.VelocityMeasurementError(bias=0.05 * eps, W=[0.3], c=[0.02j * eps])
+        cmp = sj.compare_models(
+            design,
+            Track(still, 10.0 * eps, 5.0 * eps),
+            ts,
+            measurement_error=err,
+            **NL,
+        )
+        peaks.append(_peak(cmp.linear))
+        diffs.append(_peak(cmp.difference))
+        split = cmp.speed + cmp.heave + cmp.higher_order
+        np.testing.assert_allclose(split, cmp.difference, rtol=0, atol=1e-20)
+    assert peaks[0] > 1e-4
+    np.testing.assert_allclose(np.array(peaks[:-1]) / peaks[1:], 2.0, rtol=1e-6)
+    order = np.log2(np.array(diffs[:-1]) / diffs[1:])
+    np.testing.assert_allclose(order, 3.0, atol=0.05)
+    assert diffs[0] / peaks[0] < 1e-4
+
+
 def test_breakdown_is_speed_heave_and_higher_order_only(still):
     # A free oscillation eps * 10 mrad of a body pendulum on an aircraft at
     # 250 m/s with 2 m heave at 8 s: the speed and heave effects are linear in
