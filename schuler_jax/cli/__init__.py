@@ -1,3 +1,3 @@
-"""The `schuler-jax` command line: `modes`, `tune`, `freefall`."""
+"""The `schuler-jax` command line: `modes`, `tune`, `response`, `freefall`."""
 
 from ._main import main as main

@@ -1,6 +1,10 @@
-"""`schuler-jax modes` and `schuler-jax tune`: Magnus (1966) closed forms."""
+"""`schuler-jax modes`, `tune` and `response`: Magnus (1966) closed forms, with
+the damping, erection and velocity correction of real instruments
+(physics.md 1b)."""
 
 import argparse
+import math
+import sys
 
 from ._main import CommandResult, add_earth_args, add_json_flag, fmt
 
@@ -35,13 +39,50 @@ def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:
     )
 
 
+def _torque_args(parser: argparse.ArgumentParser, correction: bool) -> None:
+    """`--damping`, `--erection` (and `--velocity-correction`), physics.md 1b;
+    the ranges are the design's own (`GyroPendulum.TORQUE_RANGES`)."""
+    g = parser.add_argument_group("torques of real instruments (physics.md 1b)")
+    g.add_argument(
+        "--damping",
+        type=float,
+        default=0.0,
+        help="viscous damping c relative to the level frame [N m s], >= 0 (0)",
+    )
+    g.add_argument(
+        "--erection",
+        type=float,
+        default=0.0,
+        help="erection gain kappa towards the apparent vertical [N m/rad], >= 0 (0)",
+    )
+    if correction:
+        g.add_argument(
+            "--velocity-correction",
+            dest="velocity_correction",
+            type=float,
+            default=0.0,
+            help="velocity corrector gain s, in [0, 2] (0: none, 1: perfect) (0)",
+        )
+
+
 def _build(args, z_M: float = 0.0):
     from ..carrier import Earth
     from ..gyro import GyroPendulum
 
     earth = Earth(R=args.R, g=args.g)
-    design = GyroPendulum(m=args.m, A=args.A, C=args.C, z_M=z_M, H0=args.H0)
+    torques = {
+        k: getattr(args, k)
+        for k in ("damping", "erection", "velocity_correction")
+        if hasattr(args, k)
+    }
+    design = GyroPendulum(m=args.m, A=args.A, C=args.C, z_M=z_M, H0=args.H0, **torques)
     return design, earth
+
+
+def _decay_time(tau) -> float | None:
+    """1/Im w [s] for JSON: `None` (null) for an undamped mode."""
+    tau = float(tau)
+    return None if math.isinf(tau) else tau
 
 
 def _modes(args) -> CommandResult:
@@ -56,6 +97,8 @@ def _modes(args) -> CommandResult:
         "period_nutation_s": float(md.period_nutation),
         "period_precession_s": float(md.period_precession),
         "stable": bool(md.stable),
+        "decay_time_nutation_s": _decay_time(md.decay_time_nutation),
+        "decay_time_precession_s": _decay_time(md.decay_time_precession),
     }
     rows = [
         ("stiffness k, eq. (12)", fmt(md.k), "N m/rad"),
@@ -64,9 +107,53 @@ def _modes(args) -> CommandResult:
         ("nutation period", fmt(md.period_nutation), "s"),
         ("precession period", fmt(md.period_precession), "s"),
         ("precession period", fmt(float(md.period_precession) / 60), "min"),
+        ("nutation decay time 1/Im w1 (< 0: grows)", fmt(md.decay_time_nutation), "s"),
+        (
+            "precession decay time 1/Im w2 (< 0: grows)",
+            fmt(md.decay_time_precession),
+            "s",
+        ),
         ("stable", fmt(bool(md.stable)), ""),
     ]
-    title = "Modes of the gyro-pendulum (Magnus 1966, eqs. 12, 18)"
+    title = "Modes of the gyro-pendulum (Magnus 1966, eqs. 12, 18; physics.md 1b)"
+    if not bool(md.stable):
+        print(f"schuler-jax modes: {md.verdict()}", file=sys.stderr)
+    return CommandResult(data, rows, title)
+
+
+def _response(args) -> CommandResult:
+    from .._validate import positive
+    from ..gyro import modes, transfer_function
+
+    period = float(positive("period", args.period, "s"))
+    design, earth = _build(args, args.z_M)
+    W = 2 * math.pi / period
+    tf_plus = complex(transfer_function(design, W, earth).total)
+    tf_minus = complex(transfer_function(design, -W, earth).total)
+    data = {
+        "G_plus": abs(tf_plus),
+        "G_minus": abs(tf_minus),
+        "phase_plus_deg": math.degrees(math.atan2(tf_plus.imag, tf_plus.real)),
+        "phase_minus_deg": math.degrees(math.atan2(tf_minus.imag, tf_minus.real)),
+    }
+    rows = [
+        ("angular frequency W = 2 pi/T", fmt(W), "rad/s"),
+        ("|G(+W)|, anticlockwise", fmt(data["G_plus"]), "rad/(m/s^2)"),
+        ("phase of G(+W)", fmt(data["phase_plus_deg"]), "deg"),
+        ("|G(-W)|, clockwise", fmt(data["G_minus"]), "rad/(m/s^2)"),
+        ("phase of G(-W)", fmt(data["phase_minus_deg"]), "deg"),
+    ]
+    md = modes(design, earth)
+    if not bool(md.stable):
+        print(
+            f"schuler-jax response: {md.verdict()} The steady response is never "
+            "reached.",
+            file=sys.stderr,
+        )
+    title = (
+        "Frequency response of (17) to a circular acceleration e^{iWt} "
+        "(Magnus 1966; physics.md 1b)"
+    )
     return CommandResult(data, rows, title)
 
 
@@ -103,13 +190,41 @@ def register_modes(sub) -> None:
         description=(
             "Stiffness k (eq. 12), nutation and precession frequencies (eq. 18) and "
             "periods of a gyro-pendulum; H0 = 0 is the body pendulum (modes "
-            "+-sqrt(k/A))."
+            "+-sqrt(k/A)). With damping and erection the modes are complex: decay "
+            "times 1/Im w (null when undamped, negative when the mode grows) and "
+            "`stable` false when any mode grows (the verdict on stderr names it)."
         ),
     )
     _design_args(p, with_z=True)
+    _torque_args(p, correction=False)
     add_earth_args(p)
     add_json_flag(p)
     p.set_defaults(handler=_modes)
+
+
+def register_response(sub) -> None:
+    p = sub.add_parser(
+        "response",
+        help="frequency response |G(W)| of (17) to circular accelerations",
+        description=(
+            "Frequency response G(W) of the linear model (17), with damping, "
+            "erection and velocity correction (physics.md 1b), to a circularly "
+            "polarised horizontal acceleration of period T: at W = +2 pi/T "
+            "(anticlockwise seen from above) and W = -2 pi/T (clockwise); "
+            "|G| in rad per m/s^2 and its phase in degrees."
+        ),
+    )
+    _design_args(p, with_z=True)
+    p.add_argument(
+        "--period",
+        type=float,
+        required=True,
+        help="period T of the circular acceleration [s], > 0",
+    )
+    _torque_args(p, correction=True)
+    add_earth_args(p)
+    add_json_flag(p)
+    p.set_defaults(handler=_response)
 
 
 def register_tune(sub) -> None:

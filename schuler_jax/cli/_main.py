@@ -88,10 +88,10 @@ Registrar = Callable[[argparse._SubParsersAction], None]
 
 
 def _registrars() -> list[Registrar]:
-    from ._closed_forms import register_modes, register_tune
+    from ._closed_forms import register_modes, register_response, register_tune
     from ._freefall import register_freefall
 
-    return [register_modes, register_tune, register_freefall]
+    return [register_modes, register_tune, register_response, register_freefall]
 
 
 def build_parser() -> argparse.ArgumentParser:
