@@ -108,3 +108,56 @@ def test_float32_mode_is_refused_with_instructions():
     ).stdout
     assert out.startswith("REFUSED")
     assert "jax_enable_x64" in out
+
+
+# --- the torques of real instruments (physics.md 1b) -----------------------
+
+
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("damping", -1e-3, "`damping` must be finite and >= 0 N m s"),
+        ("damping", float("inf"), "`damping` must be finite"),
+        ("erection", -1.0, "`erection` must be finite and >= 0 N m/rad"),
+        ("erection", float("nan"), "`erection`"),
+        ("erection_limit", 0.0, "`erection_limit` must be finite and > 0 rad, or inf"),
+        ("erection_limit", float("nan"), "`erection_limit`"),
+        ("velocity_correction", 2.5, "`velocity_correction` must be finite and in [0, 2]"),
+        ("velocity_correction", -0.1, "`velocity_correction`"),
+        ("damping", [1.0, 2.0], "`damping` must be a scalar"),
+    ],
+)  # fmt: skip
+def test_torques_reject_bad_input(field, value, words):
+    with pytest.raises(ValueError) as err:
+        sj.GyroPendulum(**GOOD, **{field: value})
+    assert words in str(err.value)
+
+
+def test_torques_default_to_zero_are_float64_and_travel_with_the_design():
+    d = sj.GyroPendulum(**GOOD)
+    assert float(d.damping) == float(d.erection) == float(d.velocity_correction) == 0
+    assert float(d.erection_limit) == float("inf") and bool(d.undamped)
+    t = d.replace(damping=1e-3, erection=2e-3, erection_limit=0.01)
+    t = t.replace(velocity_correction=1.0)
+    assert float(t.damping) == 1e-3 and float(t.erection_limit) == 0.01
+    assert not bool(t.undamped)
+    for leaf in jax.tree_util.tree_leaves(t):
+        assert leaf.dtype == jnp.float64 and leaf.shape == ()
+    r = sj.GyroPendulum.from_rotor(
+        rotor_mass=1.0, rotor_A=1.0, rotor_C=1.0, spin=1.0, damping=0.5
+    )
+    assert float(r.damping) == 0.5
+    with pytest.raises(ValueError, match="not fields of GyroPendulum"):
+        d.replace(dampng=1.0)
+    # vmappable and differentiable like every other field; checked under jit.
+    batch = jax.vmap(lambda c: sj.GyroPendulum(**GOOD, damping=c))(
+        jnp.array([0.0, 1.0])
+    )
+    assert batch.damping.shape == (2,) and batch.erection.shape == (2,)
+    g = jax.grad(lambda c: sj.modes(d.replace(damping=c)).root_nutation.imag)(1e-3)
+    assert float(g) > 0
+    make = jax.jit(
+        lambda s: sj.GyroPendulum(**GOOD, velocity_correction=s).velocity_correction
+    )
+    with pytest.raises(Exception, match="`velocity_correction` must be finite"):
+        make(3.0).block_until_ready()
