@@ -32,6 +32,12 @@ from ._fast_gyro import (
     AbstractSplitField as AbstractSplitField,
     FastGyro as FastGyro,
 )
+from ._frequency import (
+    TransferFunction as TransferFunction,
+    acceleration_variance as acceleration_variance,
+    band_acceleration_variances as band_acceleration_variances,
+    transfer_function as transfer_function,
+)
 from ._initial import (
     default_initial_state as default_initial_state,
     nonlinear_initial_state as nonlinear_initial_state,
@@ -41,15 +47,13 @@ from ._initial import (
     vertical_initial_state as vertical_initial_state,
 )
 from ._linear import (
-    ClosedFormSolution as ClosedFormSolution,
     LinearModelWarning as LinearModelWarning,
     LinearSolution as LinearSolution,
-    TransferFunction as TransferFunction,
-    acceleration_variance as acceleration_variance,
-    band_acceleration_variances as band_acceleration_variances,
-    linear_closed_form as linear_closed_form,
     simulate_linear as simulate_linear,
-    transfer_function as transfer_function,
+)
+from ._linear_closed_form import (
+    ClosedFormSolution as ClosedFormSolution,
+    linear_closed_form as linear_closed_form,
 )
 from ._nonlinear import (
     GyroField as GyroField,

@@ -1,0 +1,307 @@
+"""The linear model (17) in closed form: the general solution (22) with its
+decomposition (24) into free oscillation, velocity term and the two
+acceleration terms, by quadrature of the forcing (complex modes with damping).
+"""
+
+import math
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Complex, Float
+
+from .._frames import as_complex, cis
+from .._validate import is_concrete
+from .._x64 import ensure_x64
+from ..carrier import AbstractMotion
+from ._closed_forms import acceleration_brackets, modes
+from ._complex import cdiv, cexpi, cscale
+from ._design import GyroPendulum
+from ._initial import quasi_steady_state
+from ._linear import (
+    LinearModelWarning,
+    _east_north_kinematics,
+    _free_amplitudes,
+    _has_own_horizontal,
+    _modal_amplitudes,
+    _require_stable,
+    _unstable_message,
+)
+from ._torques import VelocityMeasurementError
+
+# --- closed form (22)/(24) --------------------------------------------------
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+class ClosedFormSolution(eqx.Module):
+    """The general solution of (17) by quadrature, Magnus (1966), (22)-(24),
+    with the complex modes of the damped, erected instrument (physics.md 1b).
+
+    **Fields:** `ts` [s]; `d` (eq. (22)) [rad]; and the terms of (24), whose sum
+    equals `d` when $v\\cdot n = 0$ (no heave): `free_term`, `velocity_term`
+    ($i(1 - s)H_0v/(R(k - i\\kappa))$), `acceleration_term_1` (nutation bracket
+    $m z_M - A/R - i\\kappa/g + (1 - s)H_0/(R\\omega_1)$), `acceleration_term_2`
+    (precession bracket, zero at the $\\nu = 2$ tuning of an undamped design),
+    `acceleration_term` = their sum, and `measurement_term`, the response to
+    the corrector's velocity measurement error $\\delta v$ (zero without a
+    `measurement_error`) [rad].
+    """
+
+    ts: Float[Array, " times"]
+    d: Complex[Array, " times"]
+    free_term: Complex[Array, " times"]
+    velocity_term: Complex[Array, " times"]
+    acceleration_term_1: Complex[Array, " times"]
+    acceleration_term_2: Complex[Array, " times"]
+    acceleration_term: Complex[Array, " times"]
+    measurement_term: Complex[Array, " times"]
+
+
+def default_panels(design, motion, ts, earth=None, resolution=math.pi / 2) -> int:
+    """Gauss-Legendre panels per save interval so that each panel spans at most
+    `resolution` rad of the fastest mode, its decay included (eager helper;
+    needs concrete values)."""
+    earth = motion.earth if earth is None else earth
+    md = modes(design, earth)
+    w = max(abs(complex(md.root_nutation)), abs(complex(md.root_precession)))
+    dt = float(np.max(np.diff(np.asarray(ts))))
+    return max(4, int(math.ceil(dt * w / resolution)))
+
+
+def _psi_at_nodes(motion, t0, lo, hi, nodes):
+    """$\\psi$ at the quadrature nodes, $\\psi(t_0) - \\int_{t_0}^{t} w_z$: panel
+    integrals of $w_z$ by Gauss-Legendre, accumulated, plus a nested rule from
+    each panel's start to each node (twist varies on the motion's time scale,
+    far slower than the panels)."""
+    x, w = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
+    twist = jax.vmap(motion.twist)
+    lo_f, hi_f = lo.reshape(-1), hi.reshape(-1)
+    half = (hi_f - lo_f) / 2
+    mid = (hi_f + lo_f) / 2
+    per_panel = half * jnp.sum(
+        w[None, :]
+        * twist((mid[:, None] + half[:, None] * x[None, :]).reshape(-1)).reshape(-1, 8),
+        axis=1,
+    )
+    start = jnp.concatenate([jnp.zeros((1,)), jnp.cumsum(per_panel)[:-1]])
+    tn = nodes.reshape(-1, 8)
+    # Nested rule on [lo, t_node] for each of the 8 nodes of each panel.
+    h2 = (tn - lo_f[:, None]) / 2
+    sub = (lo_f[:, None] + h2)[..., None] + h2[..., None] * x[None, None, :]
+    part = h2 * jnp.sum(
+        w[None, None, :] * twist(sub.reshape(-1)).reshape(sub.shape), axis=-1
+    )
+    return motion.psi(t0) - (start[:, None] + part)
+
+
+def linear_closed_form(
+    design: GyroPendulum,
+    motion: AbstractMotion,
+    ts: Float[Array, " times"],
+    *,
+    d0: complex | None = None,
+    d0_dot: complex | None = None,
+    panels: int | None = None,
+    measurement_error: VelocityMeasurementError | None = None,
+    allow_unstable: bool = False,
+) -> ClosedFormSolution:
+    """The general solution (22) of Magnus (1966) eq. (17), and its split (24),
+    by composite 8-point Gauss-Legendre quadrature of the forcing.
+
+    $d = e^{i\\omega_1 t}[d_{10} + \\frac{i}{A(\\omega_2 - \\omega_1)}\\int_0^t f e^{-i\\omega_1\\tau}d\\tau]
+    + e^{i\\omega_2 t}[d_{20} + \\frac{i}{A(\\omega_1 - \\omega_2)}\\int_0^t f e^{-i\\omega_2\\tau}d\\tau]$.
+
+    With damping and erection (physics.md 1b) this holds as printed with the
+    complex roots $\\omega_\\nu$ of $A\\omega^2 - (H_0 + ic)\\omega - (k - i\\kappa) = 0$
+    (variation of constants needs only $\\omega_1 \\ne \\omega_2$) and the
+    forcing $f = (m z_M - A/R - i\\kappa/g)\\dot v + i(1 - s)(H_0/R)v -
+    is(H_0/R)\\delta v$. The split (24) follows by integrating the velocity part
+    by parts: its steady part is $-i(1 - s)(H_0/R)v/(A\\omega_1\\omega_2) =
+    i(1 - s)H_0v/(R(k - i\\kappa))$ and the brackets become
+    $m z_M - A/R - i\\kappa/g + (1 - s)H_0/(R\\omega_\\nu)$
+    (`acceleration_brackets`). A decaying mode's integral is propagated from
+    save time to save time ($e^{i\\omega(t_j - \\tau)}$, bounded), never as
+    $e^{-i\\omega\\tau}$, which would overflow. The erection is linear here:
+    a finite `erection_limit` is the time domain's (`simulate_linear`), and a
+    `LinearModelWarning` says so if the tilt $|d - \\dot v/g|$ at the save
+    times exceeds it.
+
+    **Arguments:**
+
+    - `ts`: increasing save times [s]; `ts[0]` is the initial time.
+    - `d0`, `d0_dot`: initial state (default: `quasi_steady_state`).
+    - `panels`: quadrature panels per save interval (static). Default: enough
+        for a quarter period of the fastest mode per panel (`default_panels`),
+        which needs concrete (not traced) design and times; pass it under
+        `jit`/`vmap`. Also resolve the motion's own time scales (e.g. roll).
+    - `measurement_error`: the corrector's velocity measurement error
+        (`VelocityMeasurementError`), or `None`.
+    - `allow_unstable`: evaluate an unstable design's solution anyway.
+
+    **Returns:** a `ClosedFormSolution`.
+    """
+    ensure_x64()
+    ts = jnp.asarray(ts, dtype=jnp.float64)
+    _, ok = _require_stable(design, motion.earth, allow_unstable)
+    if is_concrete(ok) and not bool(ok):
+        raise ValueError(_unstable_message(design, motion.earth))
+    if panels is None:
+        panels = default_panels(design, motion, ts)
+    out = _linear_closed_form(
+        design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable
+    )
+    _warn_if_saturated(design, motion, out)
+    return out
+
+
+def _warn_if_saturated(design, motion, cf: ClosedFormSolution) -> None:
+    """Warn (eagerly) where the linear erection of the closed form exceeds a
+    finite `erection_limit` at the save times."""
+    lim = design.erection_limit
+    if not is_concrete(lim, cf.d) or not np.isfinite(float(lim)):
+        return
+    if float(design.erection) == 0:
+        return
+    vdot = jax.vmap(motion.horizontal)(cf.ts).vdot
+    tilt = float(jnp.max(jnp.abs(cf.d - vdot / as_complex(motion.earth.g))))
+    if tilt > float(lim):
+        warnings.warn(
+            f"the erection's tilt |d - vdot/g| reached {tilt:.3g} rad, above "
+            f"`erection_limit` = {float(lim):.3g} rad: the closed form uses the "
+            "linear gain; `simulate_linear` or `simulate_nonlinear` carry the "
+            "saturation.",
+            LinearModelWarning,
+            stacklevel=3,
+        )
+
+
+def _cumulative(wts, g, tau, w, T):
+    """$e^{i\\omega T_j}\\int_0^{T_j} g(\\tau) e^{-i\\omega\\tau}d\\tau$ at the save
+    times, as $(\\cos\\Re\\omega T_j + i\\sin\\Re\\omega T_j)\\,D_j$ with
+    $D_j = \\int_0^{T_j} g\\,e^{-i\\Re\\omega\\tau}e^{-\\Im\\omega(T_j - \\tau)}d\\tau$: the
+    phase relative to $t_0$ as in the undamped form, the decay relative to the
+    save time, so nothing overflows. Returns $D_j$ (the caller applies the
+    phase, as (22) does).
+
+    $D_j = e^{-\\Im\\omega\\,\\Delta_j}D_{j-1} + p_j$ is a recursion; for a real
+    $\\omega$ it is the cumulative sum of the undamped formula, whose values are
+    taken there, bit for bit (the recursion is the same sum in another order),
+    while derivatives always come from the recursion (a straight-through
+    combination: exact at zero damping too).
+    """
+    Tn = T[1:]
+    # Panel sums with the decay from each node to the end of its interval.
+    decay = jnp.exp(-w.imag * (Tn[:, None, None] - tau))
+    per = jnp.sum(as_complex(wts) * g * cscale(cis(-w.real * tau), decay), axis=(1, 2))
+    legacy = jnp.concatenate([jnp.zeros((1,), per.dtype), jnp.cumsum(per)])
+    step = jnp.exp(-w.imag * jnp.diff(T))
+
+    def body(acc, x):
+        p, r = x
+        acc = cscale(acc, r) + p
+        return acc, acc
+
+    _, rec = jax.lax.scan(body, jnp.zeros((), per.dtype), (per, step))
+    rec = jnp.concatenate([jnp.zeros((1,), per.dtype), rec])
+    value = jnp.where(w.imag == 0, legacy, rec)
+    return jax.lax.stop_gradient(value) + (rec - jax.lax.stop_gradient(rec))
+
+
+@eqx.filter_jit
+def _linear_closed_form(
+    design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable
+):
+    earth = motion.earth
+    md, ok = _require_stable(design, earth, allow_unstable)
+    A = eqx.error_if(
+        design.A, ~ok, "`design` is not stable: (17) has no bounded solution."
+    )
+    design = eqx.tree_at(lambda d: d.A, design, A)
+    w1, w2 = md.root_nutation, md.root_precession
+    R, H0, g = earth.R, design.H0, earth.g
+    sv = design.velocity_correction
+    t0 = ts[0]
+    qd0, qd0_dot = quasi_steady_state(design, motion, t0)
+    d0 = qd0 if d0 is None else jnp.asarray(d0, dtype=jnp.complex128)
+    d0_dot = qd0_dot if d0_dot is None else jnp.asarray(d0_dot, dtype=jnp.complex128)
+
+    # Nodes: (intervals, panels, 8).
+    a, b = ts[:-1], ts[1:]
+    frac = jnp.arange(panels + 1, dtype=jnp.float64) / panels
+    edges = a[:, None] + (b - a)[:, None] * frac[None, :]
+    lo, hi = edges[:, :-1], edges[:, 1:]
+    half = (hi - lo) / 2
+    nodes = (lo + hi)[..., None] / 2 + half[..., None] * jnp.asarray(_GL_X)[
+        None, None, :
+    ]
+    wts = half[..., None] * jnp.asarray(_GL_W)[None, None, :]
+    flat = nodes.reshape(-1)
+    own = _has_own_horizontal(motion)
+    if own:
+        hks = jax.vmap(motion.horizontal)(flat)
+        v, vdot = hks.v.reshape(nodes.shape), hks.vdot.reshape(nodes.shape)
+    else:
+        v_en, a_en, _ = jax.vmap(lambda t: _east_north_kinematics(motion, t))(flat)
+        rot = cis(-_psi_at_nodes(motion, t0, lo, hi, nodes).reshape(-1))
+        vdot = (rot * a_en).reshape(nodes.shape)
+        v = (rot * v_en).reshape(nodes.shape)
+    pend = design.m * design.z_M - design.A / R
+    q = (1 - sv) * H0
+    # (m z_M - A/R - i kappa/g) vdot + i (1 - s)(H0/R) v; the erection's part
+    # is added separately, so that without it f is the undamped one exactly.
+    f = as_complex(pend) * vdot + 1j * as_complex(q / R) * v
+    f_erect = -1j * as_complex(design.erection / g) * vdot
+    if measurement_error is not None:
+        dv_en = jax.vmap(measurement_error.east_north)(flat)
+        if own:
+            dv = (cis(-hks.psi) * dv_en).reshape(nodes.shape)
+        else:
+            dv = (rot * dv_en).reshape(nodes.shape)
+        f_meas = -1j * as_complex(sv * H0 / R) * dv
+    else:
+        f_meas = jnp.zeros_like(f)
+    tau = nodes - t0
+    T = ts - t0
+    Af = design.A
+
+    def cumulative(g_, w):
+        return _cumulative(wts, g_, tau, w, T)
+
+    # e^{i w T} = cis(Re w T) e^{-Im w T}: phases as (22), decays applied to
+    # the initial amplitudes here and inside `cumulative`.
+    p1, p2 = cis(w1.real * T), cis(w2.real * T)
+    dec1, dec2 = jnp.exp(-w1.imag * T), jnp.exp(-w2.imag * T)
+    c1 = 1j * cdiv(jnp.ones((), jnp.complex128), as_complex(Af) * (w2 - w1))
+    c2 = 1j * cdiv(jnp.ones((), jnp.complex128), as_complex(Af) * (w1 - w2))
+    d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
+    f_all = f + f_erect + f_meas
+    d = p1 * (cscale(d10, dec1) + c1 * cumulative(f_all, w1)) + p2 * (
+        cscale(d20, dec2) + c2 * cumulative(f_all, w2)
+    )
+    # (24): integrate the velocity part by parts (valid when d(v)/dt = vdot in
+    # the transported frame, i.e. v.n = 0).
+    hk_s = jax.vmap(motion.horizontal)(ts)
+    v0 = hk_s.v[0]
+    s10, s20 = _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2)
+    free = s10 * cexpi(w1, T) + s20 * cexpi(w2, T)
+    vel = -1j * cdiv(as_complex(q), as_complex(Af * R) * w1 * w2) * hk_s.v
+    B1, B2 = acceleration_brackets(design, earth)
+    acc1 = 1j * p1 * cdiv(B1, as_complex(Af) * (w2 - w1)) * cumulative(vdot, w1)
+    acc2 = 1j * p2 * cdiv(B2, as_complex(Af) * (w1 - w2)) * cumulative(vdot, w2)
+    meas = p1 * c1 * cumulative(f_meas, w1) + p2 * c2 * cumulative(f_meas, w2)
+    return ClosedFormSolution(
+        ts=ts,
+        d=d,
+        free_term=free,
+        velocity_term=vel,
+        acceleration_term_1=acc1,
+        acceleration_term_2=acc2,
+        acceleration_term=acc1 + acc2,
+        measurement_term=meas,
+    )
+
+
+__all__ = ["ClosedFormSolution", "default_panels", "linear_closed_form"]
