@@ -1,9 +1,12 @@
 """Shared jaxtyping aliases."""
 
+import numpy as np
 from jaxtyping import Array, ArrayLike, Bool, Float
 
 Scalar = Float[Array, ""]
 ScalarLike = float | ArrayLike
+# A real scalar where diffrax wants one (its `RealScalarLike`): a time or step [s].
+RealScalarLike = int | float | Array | np.ndarray
 BoolScalar = Bool[Array, ""]
 Vector3 = Float[Array, "3"]
 
@@ -14,6 +17,7 @@ __all__ = [
     "BoolScalar",
     "Float",
     "Scalar",
+    "RealScalarLike",
     "ScalarLike",
     "Vector3",
 ]

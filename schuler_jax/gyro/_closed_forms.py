@@ -38,6 +38,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
 from .._custom_types import BoolScalar, Scalar
+from .._validate import is_concrete
 from ..carrier import Earth, default_earth
 from ._complex import cdiv, csqrt
 from ._design import GyroPendulum
@@ -105,7 +106,7 @@ class Modes(eqx.Module):
     def verdict(self) -> str:
         """The stability verdict in words (eager: needs concrete values),
         e.g. "unstable: the nutation GROWS, e-folding time 12.5 s (...)"."""
-        if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(self)):
+        if not is_concrete(*jax.tree.leaves(self)):
             raise ValueError("`Modes.verdict()` needs concrete values (not traced).")
 
         def about(name, tau):

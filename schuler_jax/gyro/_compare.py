@@ -266,6 +266,7 @@ def _compare(
             max_steps=max_steps,
             throw=False,
         )
+        assert sol.ys is not None  # SaveAt(ts=ts) saves y
         d = jax.lax.complex(sol.ys[:, 0], sol.ys[:, 1])
         return cis(s_frame * sol.ys[:, 4]) * d, sol.result
 

@@ -306,6 +306,7 @@ class _Field(AbstractSplitField):
         (see `compare_models`) for the state's `dd`, `ddot` and transported
         `v`, `vdot`, `dv`."""
         des, earth = self.design, self.motion.earth
+        assert self.switches is not None  # called only with switches
         s_speed, s_heave, s_frame = self.switches
         m, z, A, C, H0 = des.m, des.z_M, des.A, des.C, des.H0
         rot = cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
@@ -460,6 +461,7 @@ def _simulate_linear(
         throw=throw,
         progress_meter=progress_meter,
     )
+    assert sol.ys is not None  # the `saveat` saves y
     ys = jnp.where(sol.result == diffrax.RESULTS.successful, sol.ys, jnp.nan)
     d = jax.lax.complex(ys[:, 0], ys[:, 1])
     d_dot = jax.lax.complex(ys[:, 2], ys[:, 3])
@@ -494,7 +496,7 @@ def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
 
 def _warn_if_outside(sol: LinearSolution) -> None:
     """Warn (eagerly only: under jit the flags stay in the result)."""
-    if isinstance(sol.max_deviation, jax.core.Tracer):
+    if not is_concrete(sol.max_deviation):
         return
     if bool(sol.max_deviation > MAX_LINEAR_DEVIATION):
         warnings.warn(

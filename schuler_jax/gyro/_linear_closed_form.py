@@ -67,7 +67,7 @@ def default_panels(design, motion, ts, earth=None, resolution=math.pi / 2) -> in
     earth = motion.earth if earth is None else earth
     md = modes(design, earth)
     w = max(abs(complex(md.root_nutation)), abs(complex(md.root_precession)))
-    dt = float(np.max(np.diff(np.asarray(ts))))
+    dt = float(np.max(np.diff(np.asarray(ts, dtype=np.float64))))
     return max(4, int(math.ceil(dt * w / resolution)))
 
 

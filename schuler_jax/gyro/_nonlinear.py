@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
-from .._custom_types import Scalar, ScalarLike, Vector3
+from .._custom_types import RealScalarLike, Scalar, ScalarLike, Vector3
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion, local_axes
@@ -265,7 +265,7 @@ def simulate_nonlinear(
     *,
     solver: dfx.AbstractSolver | None = None,
     stepsize_controller: dfx.AbstractStepSizeController | None = None,
-    dt0: ScalarLike | None = None,
+    dt0: RealScalarLike | None = None,
     saveat: dfx.SaveAt | None = None,
     adjoint: dfx.AbstractAdjoint = dfx.RecursiveCheckpointAdjoint(),
     max_steps: int | None = 2**20,
@@ -385,6 +385,8 @@ def simulate_nonlinear(
         event=dfx.Event(too_far),
     )
 
+    # The `saveat` check above guarantees both (y at `ts` and/or `t1`).
+    assert sol.ts is not None and sol.ys is not None
     ts = sol.ts
     e = sol.ys[0]
     if gyro_form:
