@@ -1,6 +1,6 @@
 """Benchmark: the linear model (17) in the frequency and the time domain.
 
-(A) Frequency domain: throughput of the objective `acceleration_variance`
+(A) Frequency domain: throughput of the objective `stationary_variance`
     (variance of the acceleration-induced deviation under
     `default_ship_spectrum()`, 3 bands x 32 Gauss-Legendre nodes x both senses)
     and of its value and gradient with respect to the design, `jit(vmap(...))`
@@ -44,7 +44,7 @@ jax.config.update("jax_enable_x64", True)
 import scipy.integrate  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
-from schuler_jax import acceleration_variance, quasi_steady_state, simulate_linear  # noqa: E402
+from schuler_jax import quasi_steady_state, simulate_linear, stationary_variance  # noqa: E402
 
 HOUR = 3600.0
 
@@ -69,7 +69,7 @@ def median_time(f, repeats):
 
 def bench_frequency(design, repeats):
     spectrum = sj.default_ship_spectrum()
-    obj = lambda d: acceleration_variance(d, spectrum)
+    obj = lambda d: stationary_variance(d, spectrum)
     value = jax.jit(jax.vmap(obj))
     value_grad = jax.jit(jax.vmap(jax.value_and_grad(obj)))
     rows = []
@@ -185,9 +185,7 @@ def main():
         f"{a.repeats} repeats, medians\n"
     )
 
-    print(
-        "(A) frequency domain: acceleration_variance(design, default_ship_spectrum())"
-    )
+    print("(A) frequency domain: stationary_variance(design, default_ship_spectrum())")
     print(
         f"{'':12} {'batch':>6} {'compile [s]':>12} {'time [s]':>11} {'designs/s':>11}"
     )

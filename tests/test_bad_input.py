@@ -108,7 +108,7 @@ LIBRARY = [
     ("MixedSpectrum band", lambda: sj.MixedSpectrum({"a": 1}), "`bands['a']`"),
     ("LogNormalBand rms<0", lambda: sj.LogNormalBand(-1.0, 1.0, 1.0), "`rms`"),
     ("frequency_grid n=0", lambda: sj.frequency_grid(SHIP, n=0), "`n`"),
-    ("variance n=0", lambda: sj.acceleration_variance(gyro(), SHIP, n=0), "`n`"),
+    ("variance n=0", lambda: sj.stationary_variance(gyro(), SHIP, n=0), "`n`"),
     (
         "realise_lines n=-1",
         lambda: sj.realise_lines(SHIP, KEY, n_lines=-1),

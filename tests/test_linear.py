@@ -17,11 +17,11 @@ from schuler_jax import (
     LinearModelWarning,
     SpeedChange,
     Turn,
-    acceleration_variance,
-    band_acceleration_variances,
     linear_closed_form,
     quasi_steady_state,
     simulate_linear,
+    stationary_band_variances,
+    stationary_variance,
     transfer_function,
 )
 
@@ -99,7 +99,7 @@ def test_pole_zero_cancellation_at_tuning():
 
 
 @pytest.mark.parametrize("band, spin_factor", [("roll", 20.0), ("vibration", 0.1)])
-def test_acceleration_variance_gradient_matches_finite_differences(band, spin_factor):
+def test_stationary_variance_gradient_matches_finite_differences(band, spin_factor):
     from schuler_jax import MixedSpectrum, default_ship_spectrum
 
     full = default_ship_spectrum()
@@ -108,7 +108,7 @@ def test_acceleration_variance_gradient_matches_finite_differences(band, spin_fa
     # precession lie outside it (roll 0.3-62 rad/s; vibration 9.5-1e4 rad/s).
     sp = MixedSpectrum({band: full.bands[band]})
     base = slow_gyro(spin_factor=spin_factor, mistune=0.05)
-    f = jax.jit(lambda d: acceleration_variance(d, sp))
+    f = jax.jit(lambda d: stationary_variance(d, sp))
     g = jax.grad(f)(base)
     for field in ("z_M", "H0", "A", "C"):
         x0 = float(getattr(base, field))
@@ -118,7 +118,7 @@ def test_acceleration_variance_gradient_matches_finite_differences(band, spin_fa
             x0,
             1e-3 * abs(x0),
         )
-    bands = band_acceleration_variances(base, sp)
+    bands = stationary_band_variances(base, sp)
     assert set(bands) == set(sp.bands)
     assert sum(float(v) for v in bands.values()) == pytest.approx(
         float(f(base)), rel=1e-14
@@ -126,7 +126,7 @@ def test_acceleration_variance_gradient_matches_finite_differences(band, spin_fa
     # At the exact nu = 2 tuning the manoeuvre band's variance is a sharp
     # minimum (the pole-zero cancellation).
     tuned = slow_gyro(spin_factor=20.0)
-    man = jax.jit(lambda d: band_acceleration_variances(d, full)["manoeuvre"])
+    man = jax.jit(lambda d: stationary_band_variances(d, full)["manoeuvre"])
     z = float(tuned.z_M)
     v0 = float(man(tuned))
     for eps in (1e-7, -1e-7, 1e-5, -1e-5):
@@ -375,7 +375,7 @@ def test_random_realisation_rms_matches_frequency_domain_variance():
     assert ms_time == pytest.approx(float(jnp.sum(per_line)), rel=0.03)
     # The spectrum's integral: Gaussian amplitudes make sum |c|^2 fluctuate
     # with sd sqrt(sum (E|G c|^2)^2) around it.
-    expected = float(band_acceleration_variances(d, band)["roll"])
+    expected = float(stationary_band_variances(d, band)["roll"])
     sigma = float(jnp.sqrt(jnp.sum(per_line**2)))
     assert abs(ms_time - expected) < 4 * sigma + 0.03 * expected
     assert sigma < 0.5 * expected  # the comparison has teeth

@@ -20,9 +20,9 @@ from schuler_jax import (
     LogObjective,
     MixedSpectrum,
     atomic_write_json,
-    band_mean_squares,
     default_ship_spectrum,
     horizon_kernel,
+    horizon_mean_squares,
     modal_coefficients,
     optimise,
     transfer_function,
@@ -133,8 +133,8 @@ def test_objective_gradient_matches_finite_differences(spectrum, field):
 
 def test_quadrature_converged(spectrum):
     d = gyro(z_M=1.7e-4)
-    a = band_mean_squares(d, spectrum, n=32)
-    b = band_mean_squares(d, spectrum, n=96)
+    a = horizon_mean_squares(d, spectrum, n=32)
+    b = horizon_mean_squares(d, spectrum, n=96)
     for k in a:
         assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-4), k
 

@@ -18,7 +18,7 @@ import schuler_jax as sj  # noqa: E402
 from schuler_jax import (  # noqa: E402  # noqa: E402
     linear_closed_form,
     plot_bode,
-    plot_deviation,
+    plot_linear_solution,
     quasi_steady_state,
     simulate_linear,
     transfer_function,
@@ -125,7 +125,7 @@ def closed(at_rest):
 
 
 def test_deviation_transported_data(closed):
-    fig = plot_deviation(closed, frame="transported", units="urad")
+    fig = plot_linear_solution(closed, frame="transported", units="urad")
     axes = np.asarray(fig.axes).reshape(2, 2)
     t = np.asarray(closed.ts) / 60
     for row, part in enumerate((np.real, np.imag)):
@@ -145,7 +145,7 @@ def test_deviation_transported_data(closed):
 
 
 def test_deviation_east_north_rotates_by_psi(closed, at_rest):
-    fig = plot_deviation(closed, motion=at_rest, split=False)
+    fig = plot_linear_solution(closed, motion=at_rest, split=False)
     (ax_e, ax_n) = fig.axes
     # AtRest: psi = -Omega t sin(lat), in closed form.
     psi = -float(sj.Earth().Omega) * np.asarray(closed.ts) * np.sin(np.pi / 4)
@@ -170,7 +170,7 @@ def test_deviation_linear_solution_east_north(at_rest):
         600.0,
         saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, 600.0, 31)),
     )
-    fig = plot_deviation(sol)
+    fig = plot_linear_solution(sol)
     axes = np.asarray(fig.axes).reshape(2, 2)
     d_en = np.asarray(sol.d_east_north) * ARCSEC
     np.testing.assert_allclose(_line(axes[0, 0], "total $d$").get_ydata(), d_en.real)
@@ -186,8 +186,8 @@ def test_deviation_linear_solution_east_north(at_rest):
 
 def test_deviation_bad_input(closed):
     with pytest.raises(ValueError, match="`units`"):
-        plot_deviation(closed, units="deg")
+        plot_linear_solution(closed, units="deg")
     with pytest.raises(ValueError, match="`frame`"):
-        plot_deviation(closed, frame="ned")
+        plot_linear_solution(closed, frame="ned")
     with pytest.raises(ValueError, match="`motion`"):
-        plot_deviation(closed, frame="east_north")
+        plot_linear_solution(closed, frame="east_north")

@@ -16,7 +16,7 @@ import xarray as xr
 import schuler_jax as sj
 from schuler_jax import (
     Metric,
-    acceleration_deviation,
+    frequency_domain,
     linear_time_domain,
     run_study,
     simulate_linear,
@@ -41,7 +41,7 @@ def freq_base(design):
 @pytest.fixture(scope="module")
 def acc():
     # One metric object for the module: same object, same compiled chunk.
-    return acceleration_deviation()
+    return frequency_domain()
 
 
 @pytest.fixture(scope="module")
@@ -74,17 +74,17 @@ def test_acceleration_deviation_converged_where_stationary_variance_is_not(desig
     # Mistuned (precession period 111 min): an uncancelled pole in the
     # manoeuvre band. The stationary variance is infinite there, and its
     # quadrature a node-dependent number; the 4 h memory of
-    # `band_mean_squares` is finite and resolved by the pole-graded nodes.
+    # `horizon_mean_squares` is finite and resolved by the pole-graded nodes.
     s = {"design": design.replace(z_M=1.2e-4), "spectrum": sj.default_ship_spectrum()}
 
     def rms(n, horizon):
-        m = acceleration_deviation(n=n, horizon=horizon)
+        m = frequency_domain(n=n, horizon=horizon)
         return float(jax.jit(m)(s)["acc_rms_manoeuvre"])
 
     np.testing.assert_allclose(rms(16, 4 * 3600.0), rms(64, 4 * 3600.0), rtol=1e-8)
     assert abs(rms(64, None) / rms(16, None) - 1) > 0.5
     with pytest.raises(ValueError, match="`horizon` must be > 0"):
-        acceleration_deviation(horizon=0.0)
+        frequency_domain(horizon=0.0)
 
 
 def test_velocity_error_grid_equals_loop(design):
@@ -177,13 +177,13 @@ _SHARDED = textwrap.dedent(
     import jax, numpy as np
     jax.config.update("jax_enable_x64", True)
     import schuler_jax as sj
-    from schuler_jax import acceleration_deviation, run_study
+    from schuler_jax import frequency_domain, run_study
     assert len(jax.devices()) == 8, jax.devices()
     base = {"design": sj.GyroPendulum(2.0, 4e-3, 1.5e-3, 1.6e-4, 2.5),
             "spectrum": sj.default_ship_spectrum()}
     axes = {"design.z_M": np.geomspace(5e-5, 5e-4, 5),
             "design.H0": np.array([1.0, 2.5, 6.0])}  # 15 points: padded on 8
-    m = acceleration_deviation()
+    m = frequency_domain()
     one = run_study(m, base, axes, chunk_size=2, devices=1, progress=False)
     two = run_study(m, base, axes, chunk_size=2, devices=2, progress=False)
     many = run_study(m, base, axes, chunk_size=2, progress=False)
@@ -430,4 +430,4 @@ def test_objective_landscape_is_the_objective_on_a_grid(design):
 def test_old_names_are_the_new_ones():
     assert sj.acceleration_deviation is sj.frequency_domain
     assert sj.band_mean_squares is sj.horizon_mean_squares
-    assert acceleration_deviation().name == "frequency_domain"
+    assert sj.acceleration_deviation().name == "frequency_domain"

@@ -185,7 +185,7 @@ def test_nonlinear_agrees_with_linear_to_the_expected_order(
 
 def test_linear_time_mean_square_matches_the_horizon_kernel(linear_problem):
     # The exponential window e^{-t/T} from the quasi-steady start is the
-    # time-domain twin of band_mean_squares(horizon=T). For one realisation
+    # time-domain twin of horizon_mean_squares(horizon=T). For one realisation
     # a(t) = sum_k A_k e^{i W_k t} + sum_nu B_nu e^{i w_nu t}, A_k = c_k G_acc(W_k),
     # B_nu = -c_nu sum_k c_k/(W_k - w_nu) (the free modes the forcing excites,
     # module docstring of _objectives), so its weighted mean square is exactly

@@ -22,6 +22,7 @@ from ._courses import (
     RhumbLine as RhumbLine,
     SpeedChange as SpeedChange,
     Turn as Turn,
+    course_without_turns as course_without_turns,
     great_circle as great_circle,
 )
 from ._earth import (

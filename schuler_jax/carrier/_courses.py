@@ -350,7 +350,7 @@ class Course(AbstractMotion):
         return rot_z(self.earth.Omega * t, f / jnp.linalg.norm(f))
 
 
-def great_circle(
+def course_without_turns(
     lat: ScalarLike,
     lon: ScalarLike = 0.0,
     heading: ScalarLike = 0.0,
@@ -358,14 +358,25 @@ def great_circle(
     speed_changes: tuple[SpeedChange, ...] = (),
     earth: Earth | None = None,
 ) -> Course:
-    """A great-circle course (a `Course` without turns): exact for any speed
-    profile; see `Course` for the arguments."""
+    """A `Course` without turns: a great circle, exact for any speed profile,
+    computed as `Course` computes every course (the planar path by
+    Gauss-Legendre quadrature, then mapped onto the sphere); see `Course` for
+    the arguments. The same track in closed form, cheaper to simulate and
+    differentiate through, is `GreatCircleCourse`; this one shares `Course`'s
+    pytree structure, so it batches with courses that do turn.
+
+    `great_circle` is its former name, kept as an alias.
+    """
     return Course(lat, lon, heading, speed, speed_changes, (), earth)
+
+
+# The name before `course_without_turns`.
+great_circle = course_without_turns
 
 
 class GreatCircleCourse(AbstractEarthFixedMotion):
     """A great-circle course with smooth speed changes, in CLOSED FORM: the
-    same track as `great_circle` (a `Course` without turns), but position,
+    same track as `course_without_turns` (a `Course` without turns), but position,
     velocity and acceleration are explicit formulas, with no quadrature and no
     nested autodiff, so simulations through it (and their gradients) compile
     in seconds. The cheap manoeuvre motion for time-domain objectives.
@@ -389,7 +400,7 @@ class GreatCircleCourse(AbstractEarthFixedMotion):
     $\\dot v = \\mathrm{Rot}_z(\\Omega t)[\\ddot p + 2\\Omega\\hat z\\times\\dot p
     + \\Omega\\hat z\\times(\\Omega\\hat z\\times p)]$, all exact; $|R| = R$.
 
-    **Arguments:** as `great_circle`: `lat`, `lon` [deg] (geocentric, at
+    **Arguments:** as `course_without_turns`: `lat`, `lon` [deg] (geocentric, at
     t = 0), `heading` [deg, clockwise from North], `speed` [m/s] >= 0,
     `speed_changes` (a tuple of `SpeedChange`), `earth`.
 

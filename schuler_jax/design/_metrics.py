@@ -111,7 +111,7 @@ def frequency_domain(n: int = 32, horizon: float | None = DEFAULT_HORIZON) -> Me
     - `n`: Gauss-Legendre nodes per quadrature panel (static).
     - `horizon`: $T$ [s] (default 4 h, as `FrequencyObjective`), or `None` for
         the stationary variance $\\int |G_{acc}|^2 S\\,dW$
-        (`band_acceleration_variances`).
+        (`stationary_band_variances`).
 
     **Returns:** a `Metric` with outputs `acc_rms_<band>` for each band and
     `acc_rms` (root of the summed mean squares) [rad]; failed where the design

@@ -36,6 +36,8 @@ from ._frequency import (
     TransferFunction as TransferFunction,
     acceleration_variance as acceleration_variance,
     band_acceleration_variances as band_acceleration_variances,
+    stationary_band_variances as stationary_band_variances,
+    stationary_variance as stationary_variance,
     transfer_function as transfer_function,
 )
 from ._initial import (

@@ -106,34 +106,42 @@ def transfer_function(
     )
 
 
-def band_acceleration_variances(
+def stationary_band_variances(
     design: GyroPendulum,
     spectrum,
     earth: Earth | None = None,
     *,
     n: int = 32,
 ) -> dict[str, Scalar]:
-    """Variance of the acceleration-induced deviation under a stationary
-    acceleration spectrum, band by band,
+    """STATIONARY variance of the acceleration-induced deviation under a
+    stationary acceleration spectrum, band by band,
     $\\sigma_b^2 = \\int |G_{acc}(W)|^2 S_b(W)\\,dW$ [rad^2] (Magnus (1966),
-    the acceleration terms of (24) in the frequency domain).
+    the acceleration terms of (24) in the frequency domain): the limit of
+    infinite memory, after every free oscillation has died out.
 
     **Arguments:**
 
     - `design`: the gyro-pendulum.
     - `spectrum`: an `AbstractSpectrum`; a `MixedSpectrum` is integrated band by
         band on each band's own Gauss-Legendre panels (in ln|W|, both senses).
+    - `earth`: the `Earth` (default: `Earth()`).
     - `n`: Gauss-Legendre nodes per panel (static).
 
     **Returns:** dict band name -> variance [rad^2].
 
-    Undamped, a pole of $G_{acc}$ (nutation $\\omega_1$ or precession
-    $\\omega_2$, unless cancelled by tuning) inside a band's support makes its
-    true integral infinite; the quadrature then returns a large,
-    node-dependent number: use `band_mean_squares` (finite horizon) instead.
-    With damping and erection the poles leave the real axis and the variance
-    is finite (a stable design), with peaks of width $\\Im\\omega_\\nu$ that the
-    panels must resolve (raise `n`).
+    Not to be confused with `horizon_mean_squares` (formerly
+    `band_mean_squares`): that is the mean square over a FINITE exponential
+    memory $T$ from a quasi-steady start, free nutation and precession
+    included, on nodes graded towards the poles; it equals this function
+    with `horizon=None`. Undamped, a pole of $G_{acc}$ (nutation $\\omega_1$
+    or precession $\\omega_2$, unless cancelled by tuning) inside a band's
+    support makes the stationary integral infinite; the quadrature then
+    returns a large, node-dependent number: use `horizon_mean_squares`
+    instead. With damping and erection the poles leave the real axis and the
+    variance is finite (a stable design), with peaks of width
+    $\\Im\\omega_\\nu$ that the panels must resolve (raise `n`).
+
+    `band_acceleration_variances` is its former name, kept as an alias.
     """
     nodes = spectrum.quadrature_nodes(n)
     bands = getattr(spectrum, "bands", None)
@@ -145,18 +153,34 @@ def band_acceleration_variances(
     return out
 
 
-def acceleration_variance(
+def stationary_variance(
     design: GyroPendulum, spectrum, earth: Earth | None = None, *, n: int = 32
 ) -> Scalar:
-    """Total variance of the acceleration-induced deviation [rad^2]: the sum of
-    `band_acceleration_variances` over the bands."""
-    v = band_acceleration_variances(design, spectrum, earth, n=n)
+    """Total STATIONARY variance of the acceleration-induced deviation
+    [rad^2]: the sum of `stationary_band_variances` over the bands (Magnus
+    (1966), the acceleration terms of (24); same arguments).
+
+    Not to be confused with the metric `frequency_domain` (formerly
+    `acceleration_deviation`), which returns the RMS [rad] per band and in
+    total for a parameter study, from `horizon_mean_squares` (a finite memory,
+    4 h by default; `horizon=None` gives the root of this variance).
+
+    `acceleration_variance` is its former name, kept as an alias.
+    """
+    v = stationary_band_variances(design, spectrum, earth, n=n)
     return sum(v.values(), jnp.zeros(()))
+
+
+# The names before `stationary_band_variances` and `stationary_variance`.
+band_acceleration_variances = stationary_band_variances
+acceleration_variance = stationary_variance
 
 
 __all__ = [
     "TransferFunction",
     "acceleration_variance",
     "band_acceleration_variances",
+    "stationary_band_variances",
+    "stationary_variance",
     "transfer_function",
 ]

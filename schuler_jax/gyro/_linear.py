@@ -18,7 +18,7 @@ $\\delta v$ the corrector's velocity measurement error. The three forms:
     forcing, with its decomposition (24) into free oscillation, velocity term
     and the two acceleration terms; with damping and erection the modes are
     complex and (22)/(24) hold with the complex roots (`complex_roots`);
-- `transfer_function` / `acceleration_variance`: frequency domain.
+- `transfer_function` / `stationary_variance`: frequency domain.
 """
 
 import warnings

@@ -10,11 +10,13 @@ from ._design import (
 from ._linear import (
     plot_bode as plot_bode,
     plot_deviation as plot_deviation,
+    plot_linear_solution as plot_linear_solution,
 )
 from ._motion import plot_spectrum as plot_spectrum, plot_track as plot_track
 from ._nonlinear import (
     plot_comparison as plot_comparison,
     plot_cone as plot_cone,
+    plot_deviation_curves as plot_deviation_curves,
     plot_deviations as plot_deviations,
 )
 from ._replay import plot_replay as plot_replay

@@ -62,7 +62,7 @@ def _rotation_to_east_north(solution, motion):
     return np.exp(1j * np.interp(t, t[ok], psi))
 
 
-def plot_deviation(
+def plot_linear_solution(
     solution,
     *,
     units: str = "arcsec",
@@ -71,8 +71,11 @@ def plot_deviation(
     motion=None,
     title: str | None = None,
 ):
-    """Deviation of the indicated vertical against time [min], East and North
-    components (Magnus (1966), eqs. (17), (24)).
+    """One solution of the linear model (17): the deviation of the indicated
+    vertical against time [min], East and North components, with the terms of
+    (24) that make it up (Magnus (1966), eqs. (17), (24)). For several runs'
+    deviations on common axes (e.g. the nonlinear model beside the linear
+    one), `plot_deviation_curves`.
 
     **Arguments:**
 
@@ -92,6 +95,8 @@ def plot_deviation(
 
     **Returns:** the matplotlib `Figure`; its axes are `fig.axes`, row by row
     (East, then North; total beside the terms when `split`).
+
+    `plot_deviation` is its former name, kept as an alias.
     """
     _check_choice("units", units, tuple(_UNITS))
     _check_choice("frame", frame, _FRAMES)
@@ -258,4 +263,8 @@ def _fmt_period(T: float) -> str:
     return f"{T:.3g} s"
 
 
-__all__ = ["plot_bode", "plot_deviation"]
+# The name before `plot_linear_solution`.
+plot_deviation = plot_linear_solution
+
+
+__all__ = ["plot_bode", "plot_deviation", "plot_linear_solution"]

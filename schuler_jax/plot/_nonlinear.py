@@ -57,9 +57,15 @@ def plot_cone(
     return ax
 
 
-def plot_deviations(curves: dict, *, ax=None, component: str = "both", unit="urad"):
-    """Horizontal deviations of several runs on common axes (e.g. nonlinear
-    and linear, eq. 17, on one scenario).
+def plot_deviation_curves(
+    curves: dict, *, ax=None, component: str = "both", unit="urad"
+):
+    """The horizontal deviations of several runs as curves on common axes
+    (e.g. the nonlinear model (8) and the linear one (17) on one scenario,
+    Magnus (1966)), from `(ts, deviation)` pairs of any model. For one linear
+    solution with the terms of (24), `plot_linear_solution`.
+
+    `plot_deviations` is its former name, kept as an alias.
 
     **Arguments:**
 
@@ -147,4 +153,8 @@ def plot_comparison(cmp, *, unit: str = "urad", title: str | None = None):
     return fig
 
 
-__all__ = ["plot_comparison", "plot_cone", "plot_deviations"]
+# The name before `plot_deviation_curves`.
+plot_deviations = plot_deviation_curves
+
+
+__all__ = ["plot_comparison", "plot_cone", "plot_deviation_curves", "plot_deviations"]
