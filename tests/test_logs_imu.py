@@ -12,18 +12,21 @@ import pytest
 import schuler_jax as sj
 from schuler_jax.carrier import (
     LogFormatError,
+    SmoothedTrack,
     SpecificForceReplay,
     body_to_level,
+    earth_relative_kinematics,
     read_csv,
     read_specific_force,
     specific_force,
 )
-from schuler_jax.carrier._smoothing import SmoothedTrack, _kinematics_at
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VOYAGES = os.path.join(ROOT, "examples", "voyages")
 DT = 0.05  # s between accelerometer samples
 SPAN = 100.0  # s
+# Earth-relative kinematics at many times, one compilation per motion type.
+_kinematics_at = jax.jit(jax.vmap(earth_relative_kinematics, in_axes=(None, 0)))
 
 
 @pytest.fixture(scope="module")

@@ -11,21 +11,21 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax.carrier import read_csv
-from schuler_jax.carrier._smoothing import (
+from schuler_jax.carrier import (
     ImplausibleAccelerationWarning,
     SmoothedTrack,
-    _kinematics_at,
-    _Problem,
-    _smooth,
     check_acceleration,
     earth_relative_kinematics,
+    read_csv,
+    white_jerk_smoother,
 )
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VOYAGES = os.path.join(ROOT, "examples", "voyages")
 EDGE = 60  # samples left out at each end (the smoother's end transients)
 BAND = 0.05  # Hz
+# Earth-relative kinematics at many times, one compilation per motion type.
+_kinematics_at = jax.jit(jax.vmap(earth_relative_kinematics, in_axes=(None, 0)))
 
 
 def _truth():
@@ -170,13 +170,15 @@ def test_noise_covariance_is_exact():
     R = (2.0 + rng.uniform(size=25))[:, None, None] ** 2 * np.eye(2)
     H = np.zeros((2, 6))
     H[0, 0] = H[1, 3] = 1.0
-    pb = _Problem(t, np.zeros((25, 2)), R, H, 2)
-    _, _, Sn = _smooth(pb, 1e-3)
+    _, _, Sn = white_jerk_smoother(t, np.zeros((25, 2)), R, H, 1e-3)
     columns = []
     for j in range(50):
         z = np.zeros(50)
         z[j] = 1.0
-        columns.append(_smooth(pb, 1e-3, z=z.reshape(25, 2), noise=False)[0].ravel())
+        smoothed = white_jerk_smoother(
+            t, z.reshape(25, 2), R, H, 1e-3, noise_response=False
+        )
+        columns.append(smoothed.states.ravel())
     M = np.array(columns).T
     big_R = np.zeros((50, 50))
     for k in range(25):

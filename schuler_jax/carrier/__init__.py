@@ -58,16 +58,15 @@ from ._perturbations import (
     Vibration as Vibration,
     ship_scenario as ship_scenario,
 )
-from ._recorded import (
-    RecordedTrack as RecordedTrack,
-)
-from ._smoothing import (
-    DEFAULT_JERK_GRID as DEFAULT_JERK_GRID,
+from ._plausibility import (
     ImplausibleAccelerationWarning as ImplausibleAccelerationWarning,
-    SmoothedTrack as SmoothedTrack,
     check_acceleration as check_acceleration,
     earth_relative_kinematics as earth_relative_kinematics,
 )
+from ._recorded import (
+    RecordedTrack as RecordedTrack,
+)
+from ._smoothing import SmoothedTrack as SmoothedTrack
 from ._spectrum import (
     AbstractBand as AbstractBand,
     AbstractSpectrum as AbstractSpectrum,
@@ -81,4 +80,9 @@ from ._spectrum import (
     frequency_grid as frequency_grid,
     realise as realise,
     realise_lines as realise_lines,
+)
+from ._white_jerk import (
+    DEFAULT_JERK_GRID as DEFAULT_JERK_GRID,
+    WhiteJerkSmoothing as WhiteJerkSmoothing,
+    white_jerk_smoother as white_jerk_smoother,
 )
