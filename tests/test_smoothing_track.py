@@ -190,6 +190,24 @@ def test_noise_covariance_is_exact():
         )
 
 
+def test_white_jerk_smoother_refuses_bad_input_naming_it():
+    t = np.arange(5.0)
+    R = np.broadcast_to(np.eye(2), (5, 2, 2))
+    H = np.zeros((2, 6))
+    H[0, 0] = H[1, 3] = 1.0
+    z = np.zeros((5, 2))
+    cases = [
+        ((t[::-1], z, R, H, 1e-3), "`times` must be strictly increasing"),
+        ((t, z[:4], R, H, 1e-3), "`measurements` must have shape"),
+        ((t, z, R[:, :1, :1], H, 1e-3), "`noise_cov` must have shape"),
+        ((t, z, R, H[:, :5], 1e-3), "`observation` must be"),
+        ((t, z, R, H, 0.0), "`jerk_psd` must be finite and > 0"),
+    ]
+    for args, message in cases:
+        with pytest.raises(ValueError, match=message):
+            white_jerk_smoother(*args)
+
+
 def test_earth_relative_kinematics_closed_form():
     course = sj.GreatCircleCourse(40.0, 5.0, 30.0, 10.0)
     kin = np.asarray(earth_relative_kinematics(course, 0.0))
