@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from ._main import CommandResult, add_earth_args, add_json_flag, fmt
+from ._common import CommandResult, add_earth_args, add_json_flag, fmt
 
 
 def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:

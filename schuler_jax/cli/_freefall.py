@@ -2,7 +2,7 @@
 
 import argparse
 
-from ._main import CommandResult, add_json_flag, fmt
+from ._common import CommandResult, add_json_flag, fmt
 
 _DESCRIPTION = """\
 Where a body dropped or thrown from a height lands on the rotating Earth: the
