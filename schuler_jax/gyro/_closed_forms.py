@@ -153,6 +153,26 @@ def _periods(w: Scalar) -> Scalar:
     return jnp.where(aw > 0, _TWO_PI / safe, jnp.where(jnp.isnan(w), jnp.nan, jnp.inf))
 
 
+def _modes_of(k, r1, r2, w1, w2, nut_ok, prec_ok, threshold) -> Modes:
+    """`Modes` from the complex roots `r1`, `r2` [rad/s] and their reported
+    real parts `w1`, `w2`: the periods and decay times follow from them."""
+    return Modes(
+        k=k,
+        omega_nutation=w1,
+        omega_precession=w2,
+        period_nutation=_periods(w1),
+        period_precession=_periods(w2),
+        stable=nut_ok & prec_ok,
+        root_nutation=r1,
+        root_precession=r2,
+        decay_time_nutation=_decay_time(r1.imag),
+        decay_time_precession=_decay_time(r2.imag),
+        nutation_stable=nut_ok,
+        precession_stable=prec_ok,
+        damping_threshold=threshold,
+    )
+
+
 def modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     """Nutation and precession frequencies, exact, Magnus (1966), eq. (18).
 
@@ -192,21 +212,7 @@ def modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     threshold = jnp.where(
         w1_free > 0, design.erection / w1_safe, jnp.where(stable, jnp.inf, jnp.nan)
     )
-    return Modes(
-        k=k,
-        omega_nutation=w1,
-        omega_precession=w2,
-        period_nutation=_periods(w1),
-        period_precession=_periods(w2),
-        stable=nut_ok & prec_ok,
-        root_nutation=r1,
-        root_precession=r2,
-        decay_time_nutation=_decay_time(r1.imag),
-        decay_time_precession=_decay_time(r2.imag),
-        nutation_stable=nut_ok,
-        precession_stable=prec_ok,
-        damping_threshold=threshold,
-    )
+    return _modes_of(k, r1, r2, w1, w2, nut_ok, prec_ok, threshold)
 
 
 def _decay_time(im: Scalar) -> Scalar:
@@ -304,21 +310,9 @@ def fast_gyro_modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     im2 = jnp.where(undamped, 0.0, im2)
     nut_ok = jnp.where(undamped, stable, im1 > 0)
     prec_ok = jnp.where(undamped, stable, im2 > 0)
-    return Modes(
-        k=k,
-        omega_nutation=w1,
-        omega_precession=w2,
-        period_nutation=_periods(w1),
-        period_precession=_periods(w2),
-        stable=nut_ok & prec_ok,
-        root_nutation=jax.lax.complex(w1, im1),
-        root_precession=jax.lax.complex(w2, im2),
-        decay_time_nutation=_decay_time(im1),
-        decay_time_precession=_decay_time(im2),
-        nutation_stable=nut_ok,
-        precession_stable=prec_ok,
-        damping_threshold=jnp.where(H0 != 0, kappa * A / H0_safe, jnp.nan),
-    )
+    r1, r2 = jax.lax.complex(w1, im1), jax.lax.complex(w2, im2)
+    threshold = jnp.where(H0 != 0, kappa * A / H0_safe, jnp.nan)
+    return _modes_of(k, r1, r2, w1, w2, nut_ok, prec_ok, threshold)
 
 
 def body_pendulum_tuning(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
