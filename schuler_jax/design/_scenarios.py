@@ -17,7 +17,7 @@ from ..carrier import (
     default_ship_spectrum,
     realise_lines,
 )
-from ..gyro import FastGyro
+from ..gyro import FastGyro, VelocityMeasurementError
 from ._time_objectives import MODELS, TimeObjective, TimeScenario
 
 # Constant step [s] of the exponential Rosenbrock solver FastGyro, which
@@ -48,7 +48,11 @@ def _check_span(span) -> float:
 
 
 def default_time_scenarios(
-    span: float = 20.0, *, seed: int = 0, spectrum: MixedSpectrum | None = None
+    span: float = 20.0,
+    *,
+    seed: int = 0,
+    spectrum: MixedSpectrum | None = None,
+    measurement_error: VelocityMeasurementError | None = None,
 ) -> dict[str, TimeScenario]:
     """The two scenarios of the main job's time-domain objective, at 45 deg N
     over [0, `span`], each against its undisturbed carrier (simulated in one
@@ -68,6 +72,9 @@ def default_time_scenarios(
     - `seed`: seed of the roll realisation (`jax.random.PRNGKey(seed)`).
     - `spectrum`: a `MixedSpectrum` with a `roll` band (default
         `default_ship_spectrum()`).
+    - `measurement_error`: the velocity measurement error of the design's
+        corrector (`VelocityMeasurementError`), declared on both scenarios
+        (`TimeScenario`: the motion's run only), or `None` (exact).
 
     **Returns:** dict name -> `TimeScenario`, sampled at 10 per second.
     """
@@ -91,9 +98,19 @@ def default_time_scenarios(
     n = int(TIME_RATE * T) + 1
     return {
         "manoeuvre": TimeScenario(
-            manoeuvre, (0.0, T), n=n, reference=manoeuvre.steady()
+            manoeuvre,
+            (0.0, T),
+            n=n,
+            reference=manoeuvre.steady(),
+            measurement_error=measurement_error,
         ),
-        "roll": TimeScenario(rest, (0.0, T), n=n, reference=rest.undisturbed()),
+        "roll": TimeScenario(
+            rest,
+            (0.0, T),
+            n=n,
+            reference=rest.undisturbed(),
+            measurement_error=measurement_error,
+        ),
     }
 
 
@@ -103,6 +120,7 @@ def default_time_objective(
     span: float = 20.0,
     seed: int = 0,
     spectrum: MixedSpectrum | None = None,
+    measurement_error: VelocityMeasurementError | None = None,
 ) -> TimeObjective:
     """The main job's time-domain objective: a `TimeObjective` on
     `default_time_scenarios(span, seed=seed, spectrum=spectrum)`, both models
@@ -113,13 +131,19 @@ def default_time_objective(
     **Arguments:**
 
     - `model`: "nonlinear" (Magnus (1966) eq. (8)) or "linear" (eq. (17)).
-    - `span`, `seed`, `spectrum`: as for `default_time_scenarios`.
+    - `span`, `seed`, `spectrum`, `measurement_error`: as for
+        `default_time_scenarios`.
+
+    The design's damping, erection and velocity correction act in both
+    models (`TimeObjective`); FastGyro's exact linear part includes them.
 
     **Returns:** a `TimeObjective`.
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}.")
-    scenarios = default_time_scenarios(span, seed=seed, spectrum=spectrum)
+    scenarios = default_time_scenarios(
+        span, seed=seed, spectrum=spectrum, measurement_error=measurement_error
+    )
     nonlinear = model == "nonlinear"
     return TimeObjective(
         scenarios,

@@ -7,7 +7,7 @@ velocity term only, no free oscillation set by the initial state) the solution
 of (17) splits as in (24) into the velocity term $iH_0v/(Rk)$ and the
 acceleration-induced deviation $a(t)$ = `LinearSolution.acceleration_term`,
 which includes the free nutation and precession that the forcing itself
-excites (the model is undamped: they never die out). This is the same $a$ as
+excites (undamped, they never die out). This is the same $a$ as
 in `FrequencyObjective`; with the exponential window below the time-domain mean
 square of a realisation is, in expectation, `horizon_mean_squares` with the same
 horizon.
@@ -35,6 +35,21 @@ velocity term of a Schuler-tuned gyro is $\\approx |v|/\\sqrt{gR}$ = 0.04 rad at
 45 deg, and its own nonlinear correction (~1e-4 rad, mostly steady) is then
 part of $a_{NL}$; an objective on $a_{NL}$ asks for the least error that is
 left once the linear velocity term is compensated.
+
+**Torques of real instruments** (physics.md 1b: `damping` $c$, `erection`
+$\\kappa$ with its `erection_limit`, `velocity_correction` $s$) act in both
+models as in `simulate_linear`/`simulate_nonlinear`. The velocity term, and
+with it the quasi-steady start, is `velocity_term`'s corrected, erected
+$i(1 - s)H_0v/(R(k - i\\kappa))$: with $s = 1$ there is no Earth-rate offset.
+The erection's feed-back of the acceleration, $-i\\kappa\\dot v/g$ on the right
+of (17) (saturating in both models), is forcing and so part of $a$; the
+transients the start excites decay at `modes(design)`'s rates. (The start
+leaves out the steady tilt towards the apparent vertical at rest, 1.7 mrad at
+45 deg; a `reference` removes its transient exactly in (17), to second order
+in (8).) A scenario's `measurement_error` $\\delta v$ (`VelocityMeasurementError`)
+enters the motion's run only, the corrector then measuring $s(v + \\delta v)$,
+and the reference's corrector measures exactly: $a$ includes the response to
+$-is(H_0/R)\\delta v$ (no one can compensate an error nobody knows).
 
 **Window.** Each scenario samples $a$ at `n` equally spaced times on
 [`t_start`, `t_end`] and averages with trapezoidal weights (spectrally accurate
@@ -66,7 +81,7 @@ from .._x64 import ensure_x64
 from ..carrier import (
     AbstractMotion,
 )
-from ..gyro import GyroPendulum
+from ..gyro import GyroPendulum, VelocityMeasurementError
 from ._base import AbstractObjective
 
 MODELS = ("linear", "nonlinear")
@@ -121,6 +136,14 @@ class TimeScenario(eqx.Module):
         with the motion's own type and array shapes (`undisturbed()`,
         `steady()`) is simulated in ONE batch with it (`jax.vmap`), which
         compiles once.
+    - `measurement_error`: optional `VelocityMeasurementError` of the velocity
+        that the design's corrector measures (module docstring): applied to
+        the motion's run only (the reference's corrector measures exactly),
+        so it is part of the deviation the objective sees. A scenario with a
+        nonzero measurement error carries a disturbance even on a motion
+        that carries none (e.g. `AtRest` with itself as reference: the
+        deviation the measurement error alone causes). It acts only through
+        `velocity_correction` $s > 0$.
 
     Bad windows (`t_start < t0`, `t_end <= t_start`, non-finite) raise
     `ValueError` here, before any simulation.
@@ -132,6 +155,7 @@ class TimeScenario(eqx.Module):
     t_end: Array
     memory: Array | None
     reference: AbstractMotion | None
+    measurement_error: VelocityMeasurementError | None
     n: int = eqx.field(static=True)
 
     def __init__(
@@ -142,8 +166,16 @@ class TimeScenario(eqx.Module):
         n: int = 201,
         memory: ScalarLike | None = None,
         reference: AbstractMotion | None = None,
+        measurement_error: VelocityMeasurementError | None = None,
     ):
         ensure_x64()
+        if measurement_error is not None and not isinstance(
+            measurement_error, VelocityMeasurementError
+        ):
+            raise ValueError(
+                "`measurement_error` must be a VelocityMeasurementError or None, "
+                f"got {measurement_error!r}."
+            )
         for what, m in (("motion", motion), ("reference", reference)):
             if not isinstance(m, AbstractMotion) and not (
                 what == "reference" and m is None
@@ -181,7 +213,16 @@ class TimeScenario(eqx.Module):
         self.t_end = jnp.asarray(t_end)
         self.memory = memory
         self.reference = reference
+        self.measurement_error = measurement_error
         self.n = int(n)
+
+    def undisturbed_reason(self) -> str | None:
+        """Why the scenario carries no disturbance (None if it carries one):
+        its motion's reason, unless it declares a nonzero measurement error."""
+        err = self.measurement_error
+        if err is not None and not err.is_zero():
+            return None
+        return self.motion.undisturbed_reason()
 
     @property
     def ts(self) -> Float[Array, " n"]:
@@ -306,7 +347,7 @@ class TimeObjective(AbstractObjective):
                 "nothing to optimise."
             )
         for k in used:
-            why = scenarios[k].motion.undisturbed_reason()
+            why = scenarios[k].undisturbed_reason()
             if why is not None:
                 raise ValueError(
                     f"`scenarios[{k!r}]` carries no disturbance ({why}): its "
@@ -348,20 +389,27 @@ class TimeObjective(AbstractObjective):
             else diffrax.RecursiveCheckpointAdjoint()
         )
 
-        def term(design, motion, s, obj):
-            return model(design, motion, s, obj, adjoint)
+        def term(motion, err):
+            return model(design, motion, s, self, adjoint, err)
 
+        err = s.measurement_error
         if s.reference is None:
-            return term(design, s.motion, s, self)
+            return term(s.motion, err)
         pair = _stack_pair(s.motion, s.reference)
         if pair is None:
-            return term(design, s.motion, s, self) - term(design, s.reference, s, self)
+            # The reference's corrector measures the velocity exactly.
+            return term(s.motion, err) - term(s.reference, None)
         # Same pytree structure: ONE batched simulation of both (half the
-        # compile time of two, and one set of steps under a constant dt).
+        # compile time of two, and one set of steps under a constant dt); the
+        # reference's measurement error is the zero one of the same structure.
         dynamic, static = pair
-        a2 = jax.vmap(lambda dyn: term(design, eqx.combine(dyn, static), s, self))(
-            dynamic
-        )
+        if err is None:
+            a2 = jax.vmap(lambda dyn: term(eqx.combine(dyn, static), None))(dynamic)
+        else:
+            errs = jax.tree.map(lambda a, b: jnp.stack([a, b]), err, err.zero())
+            a2 = jax.vmap(lambda dyn, e: term(eqx.combine(dyn, static), e))(
+                dynamic, errs
+            )
         return a2[0] - a2[1]
 
     def terms(
@@ -496,9 +544,11 @@ def _controller(obj) -> dict[str, Any]:
     return {"stepsize_controller": diffrax.PIDController(rtol=obj.rtol, atol=obj.atol)}
 
 
-def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> Array:
+def _linear_acceleration_term(
+    design, motion, s: TimeScenario, obj, adjoint, measurement_error
+) -> Array:
     """`LinearSolution.acceleration_term` of (17) at the window's samples, from
-    the quasi-steady state at `s.t0`."""
+    the quasi-steady state at `s.t0` (with the measurement error's response)."""
     from ..gyro import simulate_linear
 
     kw = {} if obj.solver is None else {"solver": obj.solver}
@@ -510,6 +560,7 @@ def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> 
         saveat=diffrax.SaveAt(ts=s.ts),
         max_steps=obj.max_steps,
         adjoint=adjoint,
+        measurement_error=measurement_error,
         **_controller(obj),
         **kw,
     )
@@ -517,10 +568,11 @@ def _linear_acceleration_term(design, motion, s: TimeScenario, obj, adjoint) -> 
 
 
 def _nonlinear_acceleration_term(
-    design, motion, s: TimeScenario, obj, adjoint
+    design, motion, s: TimeScenario, obj, adjoint, measurement_error
 ) -> Array:
-    """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring) at the window's
-    samples, East + i North [rad]."""
+    """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring; with the torques
+    the velocity term is `velocity_term`'s $i(1 - s)H_0v_{EN}/(R(k - i\\kappa))$)
+    at the window's samples, East + i North [rad]."""
     from ..gyro import nonlinear_quasi_steady_state, simulate_nonlinear, velocity_term
 
     # The default start of simulate_nonlinear is this quasi-steady state; given
@@ -539,6 +591,7 @@ def _nonlinear_acceleration_term(
         adjoint=adjoint,
         e0=e0,
         edot0=edot0,
+        measurement_error=measurement_error,
     )
     v = jax.vmap(motion.velocity)(ts)
     v_en = jax.lax.complex(

@@ -144,11 +144,35 @@ class VelocityMeasurementError(eqx.Module):
         k_f, k_p = jax.random.split(key)
         lo = 0.5 - jnp.arctan(w_max * T) / jnp.pi
         hi = 1.0 - lo
-        u = lo + (hi - lo) * (jnp.arange(n) + jax.random.uniform(k_f, (n,))) / n
+        u = (
+            lo
+            + (hi - lo)
+            * (jnp.arange(n, dtype=float) + jax.random.uniform(k_f, (n,)))
+            / n
+        )
         W = jnp.tan(jnp.pi * (u - 0.5)) / T
         phase = 2 * jnp.pi * jax.random.uniform(k_p, (n,))
-        c = (rms / math.sqrt(n)) * jax.lax.complex(jnp.cos(phase), jnp.sin(phase))
+        amp = rms / math.sqrt(n)
+        c = jax.lax.complex(amp * jnp.cos(phase), amp * jnp.sin(phase))
         return cls(bias=bias, W=W, c=c)
+
+    def is_zero(self) -> bool:
+        """Whether the error is concretely zero (no bias, every line's
+        amplitude zero); False where it cannot tell (traced values)."""
+        try:
+            return not (bool(jnp.any(self.bias != 0)) or bool(jnp.any(self.c != 0)))
+        except jax.errors.ConcretizationTypeError:
+            return False
+
+    def zero(self) -> "VelocityMeasurementError":
+        """The same error with bias and amplitudes zero (an exact measurement
+        with this error's pytree structure, so that a run with it and a run
+        with the error batch under one `jax.vmap`)."""
+        return eqx.tree_at(
+            lambda m: (m.bias, m.c),
+            self,
+            (jnp.zeros_like(self.bias), jnp.zeros_like(self.c)),
+        )
 
     def east_north(self, t: ScalarLike) -> Complex[Array, ""]:
         r"""$\delta v(t)$, East + i North [m/s]."""
