@@ -125,4 +125,5 @@ nav:
       - Design optimisation: notebooks/04_design_optimisation.ipynb
       - Parameter studies: notebooks/05_parameter_studies.ipynb
       - Free fall on the rotating Earth: notebooks/06_free_fall.ipynb
+      - Real instruments: notebooks/07_real_instruments.ipynb
       - Replaying a voyage log: notebooks/09_voyage_replay.ipynb
