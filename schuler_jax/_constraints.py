@@ -5,15 +5,19 @@ that the class needs no import from here:
 
     __constraints__ = {
         "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
-        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
+        "C": ("kg m^2", "[0, 2 A - 2 m z_M^2]", "axial moment of inertia"),
     }
 
 field name -> (unit, interval, description). An interval is written as in
 mathematics, `(` and `)` open, `[` and `]` closed, each end a number (`inf`,
-`-inf` allowed) or a multiple of another field of the same object (`2 A`).
-Every field must also be finite. A `Constraint` (or a dict of its fields) is
-accepted in place of the tuple. `constraints_of` reads them; `run_study`
-labels its axes, checks their values and masks its points with them.
+`-inf` allowed) or a polynomial in other fields of the same object: a sum of
+terms, each a number times fields with integer powers (`2 A`,
+`2 A - 2 m z_M^2`). A value must be finite, unless an end is an infinity
+closed by a bracket (`(0, inf]`: inf allowed). A `Constraint` (or a dict of its
+fields) is accepted in place of the tuple. `constraints_of` reads them; the
+constructors check their fields with them (`_validate.constrained`), the
+command line quotes them, and `run_study` labels its axes, checks their values
+and masks its points with them.
 
 Each parameter class of the package states its own (`GyroPendulum`, `Earth`,
 the motions, perturbations and bands); a class without `__constraints__` has
@@ -30,8 +34,10 @@ import jax.numpy as jnp
 import numpy as np
 
 _INTERVAL = re.compile(r"^\s*([\[(])\s*([^,]+?)\s*,\s*([^,]+?)\s*([\])])\s*$")
-_MULTIPLE = re.compile(
-    r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)?\s*\*?\s*([A-Za-z_]\w*)$"
+# The tokens of a polynomial end: a number, a field name, `^`, a sign or `*`.
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|(?P<name>[A-Za-z_]\w*)"
+    r"|(?P<op>[-+*^]))"
 )
 
 
@@ -45,12 +51,13 @@ class Constraint:
     - `unit`: its unit, as in the class's docstring (e.g. "kg m^2"; "1" or ""
         for a pure number).
     - `low`, `high`: the ends of the interval: a number (`-inf`, `inf`
-        allowed), or a multiple of another field of the same object, written
-        as a string (`"2 A"`).
+        allowed), or a polynomial in other fields of the same object, written
+        as a string (`"2 A"`, `"2 A - 2 m z_M^2"`).
     - `low_inclusive`, `high_inclusive`: whether the ends are allowed.
     - `description`: what the field is, in a few words.
 
-    The value must also be finite (every end `inf` is open).
+    The value must also be finite, unless an infinite end is inclusive
+    (`(0, inf]`: `inf` is allowed, NaN never).
     """
 
     name: str
@@ -84,6 +91,24 @@ class Constraint:
         )
 
     @property
+    def words(self) -> str:
+        """The range in words, as the constructors' messages say it: `> 0 kg`,
+        `>= 0 N m s`, `> 0 rad, or inf`, `in [0, 2] `, `in [0, 2 A] kg m^2`,
+        `real [m]`."""
+        unit = "" if self.unit in ("", "1") else f" {self.unit}"
+        lo, hi = self.low, self.high
+        if lo == -math.inf and hi == math.inf:
+            return f"real [{self.unit}]" if unit else "real"
+        for end, far, inclusive, far_inclusive, op in (
+            (lo, hi, self.low_inclusive, self.high_inclusive, ">"),
+            (hi, lo, self.high_inclusive, self.low_inclusive, "<"),
+        ):
+            if isinstance(far, float) and math.isinf(far):
+                text = f"{op}{'=' if inclusive else ''} {_show_end(end)}{unit}"
+                return text + (f", or {_show_end(far)}" if far_inclusive else "")
+        return f"in {self.interval}{unit}"
+
+    @property
     def range(self) -> str:
         """The interval with its unit, e.g. `(0, inf) kg`."""
         if self.unit in ("", "1"):
@@ -92,7 +117,11 @@ class Constraint:
 
     def fields(self) -> tuple[str, ...]:
         """The other fields the ends refer to."""
-        return tuple(b[1] for b in map(_multiple, (self.low, self.high)) if b)
+        names = []
+        for terms in map(_terms, (self.low, self.high)):
+            for _, factors in terms or ():
+                names += [f for f, _ in factors if f not in names]
+        return tuple(names)
 
     def bounds(self, owner, changes: Mapping | None = None):
         """`(low, high)` for `owner`, the fields in `changes` taken from there."""
@@ -107,6 +136,10 @@ class Constraint:
         above = x >= lo if self.low_inclusive else x > lo
         below = x <= hi if self.high_inclusive else x < hi
         finite = np.isfinite(x) if isinstance(x, np.ndarray) else jnp.isfinite(x)
+        # An inclusive infinite end admits that infinity (NaN fails `above`).
+        for end, inclusive in ((lo, self.low_inclusive), (hi, self.high_inclusive)):
+            if inclusive and isinstance(end, float) and math.isinf(end):
+                finite = finite | (x == end)
         return finite & above & below
 
     def __str__(self) -> str:
@@ -119,21 +152,55 @@ def _end(name, text) -> float | str:
         return float(text)
     except ValueError:
         pass
-    if _MULTIPLE.match(text.strip()) is None:
+    terms = _parse_terms(text)
+    if terms is None:
         raise ValueError(
             f"constraint `{name}`: the end {text!r} is neither a number nor a "
-            "multiple of a field ('2 A')."
+            "polynomial in fields ('2 A', '2 A - 2 m z_M^2')."
         )
     return " ".join(text.replace("*", " ").split())
 
 
-def _multiple(bound) -> tuple[float, str] | None:
-    if not isinstance(bound, str):
-        return None
-    m = _MULTIPLE.match(bound)
-    if m is None:
-        return None
-    return (1.0 if m[1] is None else float(m[1])), m[2]
+def _parse_terms(text: str):
+    """`"2 A - 2 m z_M^2"` -> `[(2.0, (("A", 1),)), (-2.0, (("m", 1), ("z_M", 2)))]`;
+    None if `text` is not such a polynomial."""
+    tokens, pos, text = [], 0, text.strip()
+    while pos < len(text):
+        t = _TOKEN.match(text, pos)
+        if t is None or t.end() == pos:
+            return None
+        tokens.append((t.lastgroup, t[t.lastgroup]))
+        pos = t.end()
+    terms, i, sign = [], 0, 1.0
+    while i < len(tokens):
+        if tokens[i] in (("op", "+"), ("op", "-")):
+            sign = -1.0 if tokens[i][1] == "-" else 1.0
+            i += 1
+        coef, factors, number = sign, [], False
+        if i < len(tokens) and tokens[i][0] == "num":
+            coef, number = coef * float(tokens[i][1]), True
+            i += 1
+        while i < len(tokens) and tokens[i] not in (("op", "+"), ("op", "-")):
+            if tokens[i] == ("op", "*"):
+                i += 1
+            if i >= len(tokens) or tokens[i][0] != "name":
+                return None
+            power, name = 1, tokens[i][1]
+            i += 1
+            if i < len(tokens) and tokens[i] == ("op", "^"):
+                if i + 1 >= len(tokens) or not tokens[i + 1][1].isdigit():
+                    return None
+                power, i = int(tokens[i + 1][1]), i + 2
+            factors.append((name, power))
+        if not factors and not number:
+            return None  # a dangling sign
+        terms.append((coef, tuple(factors)))
+        sign = 1.0
+    return terms if any(f for _, f in terms) else None
+
+
+def _terms(bound):
+    return _parse_terms(bound) if isinstance(bound, str) else None
 
 
 def _show_end(bound) -> str:
@@ -147,10 +214,16 @@ def _value(name, owner, changes):
 
 
 def _resolve(bound, owner, changes):
-    m = _multiple(bound)
-    if m is None:
+    terms = _terms(bound)
+    if terms is None:
         return bound
-    return m[0] * _value(m[1], owner, changes)
+    total = 0.0
+    for coef, factors in terms:
+        term = coef
+        for name, power in factors:
+            term = term * _value(name, owner, changes) ** power
+        total = total + term
+    return total
 
 
 def _as_constraint(cls, name, spec) -> Constraint:

@@ -6,12 +6,15 @@ inspected on the host, so it is wrapped in `eqx.error_if`, which raises the same
 message at run time; the returned array must be stored, or the check is dropped.
 """
 
+from collections.abc import Mapping
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.core import Tracer
 
+from ._constraints import constraints_of
 from ._x64 import ensure_x64
 
 
@@ -89,6 +92,29 @@ def finite(name: str, value, unit: str = "") -> jax.Array:
     )
 
 
+def constrained(owner, name: str, value, **fields) -> jax.Array:
+    """A scalar field `name` of the class `owner` (or of a mapping name ->
+    `Constraint`), checked against the class's own constraint (`__constraints__`, the one statement of its range): the
+    message names the parameter, its range and unit, what it is, and, where
+    the range's ends depend on other fields (given in `fields`, already
+    checked), their values here.
+    """
+    c = (owner if isinstance(owner, Mapping) else constraints_of(owner))[name]
+    arr = as_scalar(name, value)
+    changes = {name: arr, **fields}
+    allowed = c.words + (f" ({c.description})" if c.description else "")
+    depends = c.fields()
+    if depends and is_concrete(arr, *(fields[f] for f in depends)):
+        lo, hi = (float(np.asarray(b)) for b in c.bounds(None, changes))
+        ends = (
+            f"{'[' if c.low_inclusive else '('}{lo:.6g}, "
+            f"{hi:.6g}{']' if c.high_inclusive else ')'}"
+        )
+        given = ", ".join(f"{f} = {float(fields[f]):.6g}" for f in depends)
+        allowed += f", which is {ends} for {given}"
+    return check(name, arr, c.holds(None, changes), allowed)
+
+
 def is_concrete(*values) -> bool:
     return not any(isinstance(v, Tracer) for v in values)
 
@@ -98,6 +124,7 @@ __all__ = [
     "as_float",
     "as_scalar",
     "check",
+    "constrained",
     "finite",
     "is_concrete",
     "positive",

@@ -39,6 +39,7 @@ from jaxtyping import Array, Complex
 
 from .._custom_types import BoolScalar, Scalar
 from ..carrier import Earth, default_earth
+from ._arguments import check_arguments
 from ._complex import cdiv, csqrt
 from ._design import GyroPendulum
 
@@ -49,6 +50,7 @@ def stiffness(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
     """Restoring stiffness $k = m g z_M - (3g/R)(C - A)$ [N m/rad], Magnus (1966),
     eq. (12): the pendulum moment of gravity minus the gravity-gradient moment.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     d = design
     return d.m * earth.g * d.z_M - 3 * earth.g / earth.R * (d.C - d.A)
@@ -167,6 +169,7 @@ def modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
 
     **Returns:** a `Modes`.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     A, H0 = design.A, design.H0
     k = stiffness(design, earth)
@@ -231,6 +234,7 @@ def complex_roots(
 
     **Returns:** `(w1, w2)`, complex128.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     A, H0, c, kappa = design.A, design.H0, design.damping, design.erection
     k = stiffness(design, earth)
@@ -265,6 +269,7 @@ def acceleration_brackets(
 
     **Returns:** `(B1, B2)`, complex128 [kg m].
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     w1, w2 = complex_roots(design, earth)
     R = earth.R
@@ -289,6 +294,7 @@ def fast_gyro_modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     $\\Im\\omega_2 \\approx \\kappa/H_0 + ck/H_0^2$, and the damping threshold
     $\\kappa A/H_0$.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     k = stiffness(design, earth)
     H0, A, c, kappa = design.H0, design.A, design.damping, design.erection
@@ -325,6 +331,7 @@ def body_pendulum_tuning(design: GyroPendulum, earth: Earth | None = None) -> Sc
     eq. (11): the reduced pendulum length equals the Earth radius. Uses `m` and
     `A` of `design` (its `z_M` and `H0` are ignored).
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     return design.A / (design.m * earth.R)
 
@@ -338,6 +345,7 @@ def body_pendulum_period(design: GyroPendulum, earth: Earth | None = None) -> Sc
     and `body_pendulum_stable` is false for $C > 4A/3$ (the vertical is
     unstable) and for $C = 4A/3$ (neutral). Uses `A` and `C` only.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     den = 4 * design.A - 3 * design.C
     ok = den > 0
@@ -350,12 +358,14 @@ def body_pendulum_period(design: GyroPendulum, earth: Earth | None = None) -> Sc
 
 def body_pendulum_stable(design: GyroPendulum) -> BoolScalar:
     """Whether the tuned body pendulum is stable on the vertical, $C < 4A/3$."""
+    check_arguments(design=design)
     return 3 * design.C < 4 * design.A
 
 
 def fast_gyro_tuning(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
     """The fast-gyro Schuler tuning $z_M \\approx |H_0|/(m\\sqrt{Rg})$ [m],
     Magnus (1966), eq. (26) (uses `m` and `H0` of `design`)."""
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     return jnp.abs(design.H0) / (design.m * earth.orbital_speed)
 
@@ -495,6 +505,7 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
 
     **Returns:** a `Tuning`.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     m, A, C, H0 = design.m, design.A, design.C, design.H0
     sv = design.velocity_correction
@@ -546,6 +557,7 @@ def tuning_cubic(z_M: Scalar, design: GyroPendulum, earth: Earth | None = None):
     """The cubic of the exact tuning condition (physics.md, eq. (25)) at `z_M` [m],
     $k D^2 - H_0^2 m z_M R$ with $D = m z_M R - A$ [kg^3 m^6 / s^2]; with a
     velocity corrector of gain $s$, $k D^2 - (1 - s)H_0^2(m z_M R - sA)$."""
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     d = design.replace(z_M=z_M)
     sv = d.velocity_correction
@@ -567,6 +579,7 @@ def tuning_residual(design: GyroPendulum, nu: int, earth: Earth | None = None):
     undamped design): with them the bracket is complex and never zero, see
     `acceleration_brackets`.
     """
+    check_arguments(design=design, earth=earth)
     if nu not in (1, 2):
         raise ValueError(f"`nu` must be 1 or 2, got {nu!r}.")
     earth = default_earth(earth)

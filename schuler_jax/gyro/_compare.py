@@ -59,6 +59,7 @@ from .._frames import as_complex, cis
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
+from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._initial import nonlinear_initial_state
@@ -186,6 +187,7 @@ def compare_models(
 
     **Returns:** a `ModelComparison`.
     """
+    check_arguments(design=design, motion=motion, ts=ts)
     ensure_x64()
     ts = jnp.asarray(ts, dtype=float)
     if ts.ndim != 1 or ts.shape[0] < 2:

@@ -2,13 +2,13 @@
 torques of real gyro verticals (physics.md, section 1b)."""
 
 import math
-from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._constraints import Constraint
 from .._custom_types import Scalar, ScalarLike
-from .._validate import as_scalar, check, finite, positive
+from .._validate import constrained, finite
 
 
 class GyroPendulum(eqx.Module):
@@ -21,7 +21,12 @@ class GyroPendulum(eqx.Module):
     - `A`: transverse moment of inertia about the suspension point A,
         $A = A_R + A_G$ [kg m^2].
     - `C`: axial moment of inertia, $C = C_R + C_G$ [kg m^2]. A rigid body needs
-        $0 \\le C \\le 2A$ (the triangle inequality of principal moments about A).
+        $0 \\le C \\le 2(A - m z_M^2)$: about the centre of mass its principal
+        moments are $A - m z_M^2$ (twice, parallel-axis theorem) and $C$, and
+        they obey the triangle inequality. So $A \\ge m z_M^2$ and
+        $C \\le 2A$; a design that breaks it cannot be built (e.g. $z_M$ =
+        63 m for $A$ = 4e-3 kg m^2). Checked eagerly, and under `jit`/`vmap`
+        with `eqx.error_if` like every other range.
     - `z_M`: distance of the centre of mass M below A along the axis [m]
         (negative: M above A).
     - `H0`: the conserved axial component of angular momentum [kg m^2/s], almost
@@ -59,16 +64,30 @@ class GyroPendulum(eqx.Module):
     `jax.vmap(lambda z: GyroPendulum(m, A, C, z, H0))(z_values)`.
     """
 
-    # Allowed ranges and units (`constraints_of`; the study reads them).
+    # Allowed ranges and units, stated once (`constraints_of`): the constructor,
+    # `replace`, the study and the command line read them. C: a rigid body's
+    # principal moments about its centre of mass, (A - m z_M^2, A - m z_M^2, C)
+    # by the parallel-axis theorem, obey the triangle inequality
+    # C <= 2 (A - m z_M^2); this implies A >= m z_M^2 and C <= 2 A.
     __constraints__ = {
         "m": ("kg", "(0, inf)", "total mass of rotor and housing"),
         "A": ("kg m^2", "(0, inf)", "transverse moment of inertia about A"),
-        "C": ("kg m^2", "[0, 2 A]", "axial moment of inertia of a rigid body"),
+        "C": (
+            "kg m^2",
+            "[0, 2 A - 2 m z_M^2]",
+            "axial moment of inertia; a rigid body's is at most twice its "
+            "transverse moment about the centre of mass, A - m z_M^2",
+        ),
         "z_M": ("m", "(-inf, inf)", "centre of mass below the suspension point"),
         "H0": ("kg m^2/s", "(-inf, inf)", "axial angular momentum"),
         "damping": ("N m s", "[0, inf)", "viscous damping relative to the level"),
         "erection": ("N m/rad", "[0, inf)", "erection gain towards the vertical"),
-        "velocity_correction": ("1", "[0, 2]", "velocity correction factor s"),
+        "erection_limit": ("rad", "(0, inf]", "saturation of the erection; inf: none"),
+        "velocity_correction": (
+            "1",
+            "[0, 2]",
+            "velocity corrector gain s; 0: no corrector, 1: perfect",
+        ),
     }
 
     m: Scalar
@@ -80,15 +99,6 @@ class GyroPendulum(eqx.Module):
     erection: Scalar
     erection_limit: Scalar
     velocity_correction: Scalar
-
-    # The range of each field of beyond-Magnus torques, stated once: the
-    # constructor, `replace` and the command line read it.
-    TORQUE_RANGES: ClassVar[dict[str, str]] = {
-        "damping": ">= 0 N m s",
-        "erection": ">= 0 N m/rad",
-        "erection_limit": "> 0 rad, or inf (no saturation)",
-        "velocity_correction": "in [0, 2] (0: no corrector, 1: perfect)",
-    }
 
     def __init__(
         self,
@@ -103,37 +113,19 @@ class GyroPendulum(eqx.Module):
         erection_limit: ScalarLike = math.inf,
         velocity_correction: ScalarLike = 0.0,
     ):
-        self.m = positive("m", m, "kg")
-        self.A = positive("A", A, "kg m^2")
-        C = as_scalar("C", C)
-        self.C = check(
-            "C",
-            C,
-            jnp.isfinite(C) & (C >= 0) & (C <= 2 * self.A),
-            f"in [0, 2 A] kg m^2 for a rigid body (A = {_show(self.A)} kg m^2)",
+        # Each field against its constraint; C last, its range needs m, A, z_M.
+        self.m = constrained(GyroPendulum, "m", m)
+        self.A = constrained(GyroPendulum, "A", A)
+        self.z_M = constrained(GyroPendulum, "z_M", z_M)
+        self.H0 = constrained(GyroPendulum, "H0", H0)
+        self.C = constrained(GyroPendulum, "C", C, m=self.m, A=self.A, z_M=self.z_M)
+        self.damping = constrained(GyroPendulum, "damping", damping)
+        self.erection = constrained(GyroPendulum, "erection", erection)
+        self.erection_limit = constrained(
+            GyroPendulum, "erection_limit", erection_limit
         )
-        self.z_M = finite("z_M", z_M, "m")
-        self.H0 = finite("H0", H0, "kg m^2/s")
-        ranges = self.TORQUE_RANGES
-        c = as_scalar("damping", damping)
-        self.damping = check(
-            "damping", c, jnp.isfinite(c) & (c >= 0), ranges["damping"]
-        )
-        kappa = as_scalar("erection", erection)
-        self.erection = check(
-            "erection", kappa, jnp.isfinite(kappa) & (kappa >= 0), ranges["erection"]
-        )
-        lim = as_scalar("erection_limit", erection_limit)
-        # inf is allowed (no saturation); NaN fails the comparison.
-        self.erection_limit = check(
-            "erection_limit", lim, lim > 0, ranges["erection_limit"]
-        )
-        s = as_scalar("velocity_correction", velocity_correction)
-        self.velocity_correction = check(
-            "velocity_correction",
-            s,
-            jnp.isfinite(s) & (s >= 0) & (s <= 2),
-            ranges["velocity_correction"],
+        self.velocity_correction = constrained(
+            GyroPendulum, "velocity_correction", velocity_correction
         )
 
     @classmethod
@@ -161,28 +153,28 @@ class GyroPendulum(eqx.Module):
         - `rotor_A`, `housing_A`: transverse moments of inertia about the
             suspension point A [kg m^2].
         - `rotor_C`, `housing_C`: axial moments of inertia [kg m^2].
+        - Each part must be a rigid body on its own: its axial moment at most
+            twice its transverse one (`_PARTS`); the sums then meet the
+            constructor's constraints, checked there with `z_M`.
         - `spin`: rotor spin rate relative to the housing [rad/s] (the housing
             is taken not to turn about its axis).
         - `z_M`: distance of the common centre of mass below A [m].
         - `damping`, `erection`, `erection_limit`, `velocity_correction`: the
             torques of real instruments, as in the constructor.
         """
-        rotor_C = as_scalar("rotor_C", rotor_C)
-        parts = {
-            "rotor_mass": rotor_mass,
-            "housing_mass": housing_mass,
-            "rotor_A": rotor_A,
-            "housing_A": housing_A,
-            "housing_C": housing_C,
-        }
-        vals = {k: as_scalar(k, v) for k, v in parts.items()}
-        for k, v in vals.items():
-            if k.startswith("housing"):
-                vals[k] = check(k, v, jnp.isfinite(v) & (v >= 0), ">= 0")
-        rotor_C = check(
-            "rotor_C", rotor_C, jnp.isfinite(rotor_C) & (rotor_C > 0), "> 0 kg m^2"
-        )
+        # Each part alone, so that a housing cannot make up for a bad rotor.
+        vals = {}
+        for k, v in (
+            ("rotor_mass", rotor_mass),
+            ("rotor_A", rotor_A),
+            ("rotor_C", rotor_C),
+            ("housing_mass", housing_mass),
+            ("housing_A", housing_A),
+            ("housing_C", housing_C),
+        ):
+            vals[k] = constrained(_PARTS, k, v, **vals)
         spin = finite("spin", spin, "rad/s")
+        rotor_C = vals["rotor_C"]
         return cls(
             m=vals["rotor_mass"] + vals["housing_mass"],
             A=vals["rotor_A"] + vals["housing_A"],
@@ -246,11 +238,18 @@ class GyroPendulum(eqx.Module):
         return GyroPendulum(**kw)
 
 
-def _show(x) -> str:
-    try:
-        return f"{float(x):.6g}"
-    except Exception:  # traced
-        return "A"
+# The parts of `from_rotor`, each checked alone (their sums are the design's).
+_PARTS = {
+    name: Constraint.parse(name, unit, interval, what)
+    for name, unit, interval, what in (
+        ("rotor_mass", "kg", "(0, inf)", "mass of the rotor"),
+        ("rotor_A", "kg m^2", "(0, inf)", "the rotor's transverse moment about A"),
+        ("rotor_C", "kg m^2", "(0, 2 rotor_A]", "the rotor's axial moment"),
+        ("housing_mass", "kg", "[0, inf)", "mass of the housing; 0: none"),
+        ("housing_A", "kg m^2", "[0, inf)", "the housing's transverse moment about A"),
+        ("housing_C", "kg m^2", "[0, 2 housing_A]", "the housing's axial moment"),
+    )
+}
 
 
 __all__ = ["GyroPendulum"]

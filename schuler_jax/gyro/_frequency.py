@@ -11,6 +11,7 @@ from jaxtyping import Array, Complex, Float
 from .._custom_types import Scalar, ScalarLike
 from .._x64 import ensure_x64
 from ..carrier import Earth
+from ._arguments import check_arguments
 from ._closed_forms import stiffness
 from ._complex import cdiv
 from ._design import GyroPendulum
@@ -61,6 +62,7 @@ def transfer_function(
     **Returns:** a `TransferFunction` (real-valued for Magnus's undamped
     model, stored as complex128 for uniform use) [rad/(m/s^2)].
     """
+    check_arguments(design=design, earth=earth)
     ensure_x64()
     earth = Earth() if earth is None else earth
     W = jnp.asarray(W, dtype=jnp.float64)
@@ -135,6 +137,7 @@ def band_acceleration_variances(
     is finite (a stable design), with peaks of width $\\Im\\omega_\\nu$ that the
     panels must resolve (raise `n`).
     """
+    check_arguments(design=design, earth=earth)
     nodes = spectrum.quadrature_nodes(n)
     bands = getattr(spectrum, "bands", None)
     out = {}
@@ -150,6 +153,7 @@ def acceleration_variance(
 ) -> Scalar:
     """Total variance of the acceleration-induced deviation [rad^2]: the sum of
     `band_acceleration_variances` over the bands."""
+    check_arguments(design=design, earth=earth)
     v = band_acceleration_variances(design, spectrum, earth, n=n)
     return sum(v.values(), jnp.zeros(()))
 

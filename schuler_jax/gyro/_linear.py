@@ -34,6 +34,7 @@ from .._frames import as_complex, cis, east_north, latlon
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
+from ._arguments import check_arguments
 from ._closed_forms import modes, stiffness
 from ._complex import cdiv, cexpi
 from ._design import GyroPendulum
@@ -382,6 +383,7 @@ def simulate_linear(
     `MAX_LINEAR_DEVIATION`, `MAX_SPEED_RATIO`) a `LinearModelWarning` is issued
     when called eagerly, and `within_linear_range` is false.
     """
+    check_arguments(design=design, motion=motion, t0=t0, t1=t1)
     ensure_x64()
     md, ok = _require_stable(design, motion.earth, allow_unstable)
     if is_concrete(ok) and not bool(ok):

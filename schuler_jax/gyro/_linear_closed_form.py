@@ -16,6 +16,7 @@ from .._frames import as_complex, cis
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
+from ._arguments import check_arguments
 from ._closed_forms import acceleration_brackets, modes
 from ._complex import cdiv, cexpi, cscale
 from ._design import GyroPendulum
@@ -143,6 +144,7 @@ def linear_closed_form(
 
     **Returns:** a `ClosedFormSolution`.
     """
+    check_arguments(design=design, motion=motion, ts=ts)
     ensure_x64()
     ts = jnp.asarray(ts, dtype=jnp.float64)
     _, ok = _require_stable(design, motion.earth, allow_unstable)

@@ -39,6 +39,7 @@ from .._custom_types import Scalar, ScalarLike, Vector3
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion, local_axes
+from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._fast_gyro import AbstractSplitField, FastGyro
@@ -325,6 +326,7 @@ def simulate_nonlinear(
     `throw` and the design is unstable, the deviation bound is exceeded, the
     solver fails (e.g. `max_steps`) or the solution is not finite.
     """
+    check_arguments(design=design, motion=motion, t0=t0, t1=t1)
     ensure_x64()
     t0 = jnp.asarray(t0, dtype=float)
     t1 = jnp.asarray(t1, dtype=float)
