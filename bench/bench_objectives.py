@@ -43,7 +43,7 @@ def median_time(fn, repeats=20):
 def main():
     base = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-4)
     objective = sj.FrequencyObjective(sj.default_ship_spectrum())
-    space = sj.DesignSpace(base, {"z_M/z_26": (0.01, 100.0), "H0": (0.5, 10.0)})
+    space = sj.DesignSpace(base, {"z_M/z_26": (0.01, 50.0), "H0": (0.5, 10.0)})
     loss = sj.LogObjective(objective, space)
     theta0 = space.from_design(base)
 

@@ -48,7 +48,8 @@ HELP = {
     "steps": "optimiser steps (default 40; 8 for the time-domain models)",
     "h0_bounds": "bounds on H0 [kg m^2/s] (rotor spin 500-10000 rad/s) (%(default)s)",
     "z_ratio_bounds": "bounds on z_M relative to the fast-gyro tuning (26) "
-    "(%(default)s)",
+    "(%(default)s; every corner must be a rigid body, C <= 2 (A - m z_M^2): at "
+    "H0 = 10 kg m^2/s this design allows up to 63)",
 }
 
 
@@ -69,7 +70,7 @@ def parse(argv):
     a("--lr", type=float, default=0.05, help="Adam learning rate")
     a("--z0", type=float, default=1.0e-4, help="initial z_M [m] (%(default)s)")
     a("--h0-bounds", default="0.5,10", help=HELP["h0_bounds"])
-    a("--z-ratio-bounds", default="0.01,100", help=HELP["z_ratio_bounds"])
+    a("--z-ratio-bounds", default="0.01,50", help=HELP["z_ratio_bounds"])
     a("--grid", type=int, default=31, help="landscape grid size (%(default)s)")
     a("--out", default="results/tune_gyro", help="output folder")
     a("--no-figures", action="store_true", help="skip the figures")

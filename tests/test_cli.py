@@ -222,7 +222,11 @@ def test_tune_json_contract(capsys):
         "z_M_quadratic",
         "z_M_fast_gyro",
         "period_precession_s",
+        "feasible",
+        "stable",
+        "body_pendulum_stable",
     }
+    assert data["feasible"] is data["stable"] is data["body_pendulum_stable"] is True
     tn = sj.tuning(sj.GyroPendulum(2.0, 4e-3, 3e-3, 0.0, 2.513274))
     assert data["z_M_nu2"] == float(tn.z_M_nu2) and data["z_M_nu2"] > 0
     assert data["period_precession_s"] / 60 == pytest.approx(84.39, abs=0.01)

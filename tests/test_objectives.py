@@ -142,7 +142,7 @@ def test_quadrature_converged(spectrum):
 # --- the optimiser rediscovers Magnus ----------------------------------------
 
 
-SPACE = {"z_M/z_26": (0.01, 100.0), "H0": (0.5, 10.0)}
+SPACE = {"z_M/z_26": (0.01, 50.0), "H0": (0.5, 10.0)}
 
 
 def run(spectrum, weights, start, steps=30, **kw):

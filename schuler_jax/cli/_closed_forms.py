@@ -9,51 +9,37 @@ import sys
 from ._main import CommandResult, add_earth_args, add_json_flag, fmt
 
 
+def _help(field: str, extra: str = "") -> str:
+    """An option's help from the design's own constraint (`__constraints__`,
+    the one statement of each range): what it is, its unit and range."""
+    from .._constraints import constraints_of
+    from ..gyro import GyroPendulum
+
+    c = constraints_of(GyroPendulum)[field]
+    return f"{c.description}: {c.words}{extra}".replace("%", "%%")
+
+
 def _design_args(parser: argparse.ArgumentParser, with_z: bool) -> None:
     g = parser.add_argument_group("design (SI units)")
-    g.add_argument(
-        "--m", type=float, required=True, help="mass of rotor + housing [kg]"
-    )
-    g.add_argument(
-        "--A",
-        type=float,
-        required=True,
-        help="transverse moment of inertia about the suspension point [kg m^2]",
-    )
-    g.add_argument(
-        "--C", type=float, required=True, help="axial moment of inertia [kg m^2]"
-    )
+    g.add_argument("--m", type=float, required=True, help=_help("m"))
+    g.add_argument("--A", type=float, required=True, help=_help("A"))
+    g.add_argument("--C", type=float, required=True, help=_help("C"))
     if with_z:
         g.add_argument(
-            "--z-M",
-            dest="z_M",
-            type=float,
-            required=True,
-            help="distance of the centre of mass below the suspension point [m]",
+            "--z-M", dest="z_M", type=float, required=True, help=_help("z_M")
         )
     g.add_argument(
-        "--H0",
-        type=float,
-        default=0.0,
-        help="axial angular momentum (rotor spin) [kg m^2/s]; 0: body pendulum",
+        "--H0", type=float, default=0.0, help=_help("H0", "; 0: body pendulum (0)")
     )
 
 
 def _torque_args(parser: argparse.ArgumentParser, correction: bool) -> None:
     """`--damping`, `--erection` (and `--velocity-correction`), physics.md 1b;
-    the ranges are the design's own (`GyroPendulum.TORQUE_RANGES`)."""
+    their help and ranges are the design's own (`GyroPendulum.__constraints__`)."""
     g = parser.add_argument_group("torques of real instruments (physics.md 1b)")
+    g.add_argument("--damping", type=float, default=0.0, help=_help("damping", " (0)"))
     g.add_argument(
-        "--damping",
-        type=float,
-        default=0.0,
-        help="viscous damping c relative to the level frame [N m s], >= 0 (0)",
-    )
-    g.add_argument(
-        "--erection",
-        type=float,
-        default=0.0,
-        help="erection gain kappa towards the apparent vertical [N m/rad], >= 0 (0)",
+        "--erection", type=float, default=0.0, help=_help("erection", " (0)")
     )
     if correction:
         g.add_argument(
@@ -61,7 +47,7 @@ def _torque_args(parser: argparse.ArgumentParser, correction: bool) -> None:
             dest="velocity_correction",
             type=float,
             default=0.0,
-            help="velocity corrector gain s, in [0, 2] (0: none, 1: perfect) (0)",
+            help=_help("velocity_correction", " (0)"),
         )
 
 
@@ -169,6 +155,9 @@ def _tune(args) -> CommandResult:
         "z_M_quadratic": float(tn.z_M_quadratic),
         "z_M_fast_gyro": float(tn.z_M_fast_gyro),
         "period_precession_s": float(tn.period_precession),
+        "feasible": bool(tn.feasible),
+        "stable": bool(tn.stable),
+        "body_pendulum_stable": bool(tn.body_stable),
     }
     rows = [
         ("body pendulum A/(mR), eq. (11)", fmt(tn.z_M_body), "m"),
@@ -179,7 +168,15 @@ def _tune(args) -> CommandResult:
         ("precession period at nu = 2", fmt(tn.period_precession), "s"),
         ("precession period at nu = 2", fmt(float(tn.period_precession) / 60), "min"),
     ]
+    rows += [
+        ("feasible: C <= 2 (A - m z_M^2) at nu = 2", fmt(bool(tn.feasible)), ""),
+        ("stable at nu = 2", fmt(bool(tn.stable)), ""),
+        ("body pendulum stable: 3 C < 4 A", fmt(bool(tn.body_stable)), ""),
+    ]
     title = "Schuler tuning z_M (Magnus 1966, eqs. 11, 25, 26)"
+    why = tn.verdict()
+    if why:
+        print(f"schuler-jax tune: {why}.", file=sys.stderr)
     return CommandResult(data, rows, title)
 
 
@@ -234,7 +231,12 @@ def register_tune(sub) -> None:
         description=(
             "Centre-of-mass distances z_M that tune the device: body pendulum "
             "(eq. 11), the exact roots of the tuning conditions (25) for nu = 1 "
-            "and nu = 2, the paper's quadratic and the fast-gyro formula (26)."
+            "and nu = 2, the paper's quadratic and the fast-gyro formula (26). "
+            "The roots are computed for any numbers; three flags say whether they "
+            "describe a real instrument: `feasible` (a rigid body can have the "
+            "nu = 2 tuning: C <= 2 (A - m z_M^2)), `stable` (the design is stable "
+            "there) and `body_pendulum_stable` (3 C < 4 A). When one is false the "
+            "exit status stays 0 and stderr says why in one line."
         ),
     )
     _design_args(p, with_z=False)

@@ -109,12 +109,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def join_negative_values(argv: Sequence[str]) -> list[str]:
+    """`--z-M -1e-3` -> `--z-M=-1e-3`: argparse takes a negative number in
+    scientific notation (`-1e-3`, `-inf`) for an option and stops with
+    "expected one argument"; joined with `=` it is the option's value, then
+    checked against its range like any other. A token is joined only where it
+    is a number and follows an option without a value (`--x`, no `=`)."""
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        if (
+            tok.startswith("-")
+            and prev.startswith("--")
+            and "=" not in prev
+            and _is_number(tok)
+        ):
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `schuler-jax` and `python -m schuler_jax`."""
     # The command line computes physics: float64 always (see the README).
     jax.config.update("jax_enable_x64", True)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(
+        join_negative_values(sys.argv[1:] if argv is None else argv)
+    )
     try:
         res = args.handler(args)
     except ValueError as err:

@@ -37,7 +37,9 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
+from .._constraints import constraints_of
 from .._custom_types import BoolScalar, Scalar
+from .._validate import is_concrete
 from ..carrier import Earth, default_earth
 from ._arguments import check_arguments
 from ._complex import cdiv, csqrt
@@ -461,6 +463,15 @@ class Tuning(eqx.Module):
     - `z_M_fast_gyro`: its leading term, eq. (26), $|H_0|/(m\\sqrt{Rg})$.
     - `omega_precession`: $\\omega_2$ at the exact $\\nu = 2$ tuning [rad/s].
     - `period_precession`: $2\\pi/|\\omega_2|$ there [s] (~84 min for a fast gyro).
+    - `feasible`: whether a rigid body can have the $\\nu = 2$ tuning:
+        $C \\le 2(A - m z_{M,\\nu=2}^2)$, the constraint of `GyroPendulum.C`
+        (false, e.g., for $H_0$ = 1e6 kg m^2/s with $A$ = 4e-3 kg m^2: 63 m).
+        The roots are computed regardless (the closed forms hold for any
+        numbers); a design is built only from a feasible one.
+    - `stable`: whether the design (its $H_0$ and torques) is stable at the
+        $\\nu = 2$ tuning (`modes`).
+    - `body_stable`: whether the body pendulum ($H_0 = 0$) at the tuning (11)
+        is stable: $3C < 4A$ (eq. 14; `body_pendulum_stable`).
     - `exact`: whether the tuning cancels a pole exactly: true without damping
         and erection. With either, the poles are complex and the numerator's
         zero is not on them for any real $z_M$ (`acceleration_brackets`); the
@@ -484,6 +495,32 @@ class Tuning(eqx.Module):
     omega_precession: Scalar
     period_precession: Scalar
     exact: BoolScalar
+    feasible: BoolScalar
+    stable: BoolScalar
+    body_stable: BoolScalar
+
+    def verdict(self) -> str:
+        """What is wrong with the tunings, in words (eager), or "" if
+        nothing: a $\\nu = 2$ tuning no rigid body can have, an unstable
+        design there, an unstable body pendulum."""
+        if not is_concrete(self.feasible, self.stable, self.body_stable):
+            raise ValueError("`Tuning.verdict()` needs concrete values (not traced).")
+        z = float(self.z_M_nu2)
+        parts = []
+        if not bool(self.feasible):
+            parts.append(
+                f"infeasible: no rigid body has the nu = 2 tuning z_M = {z:.6g} m "
+                "with this m, A and C (it needs C <= 2 (A - m z_M^2), so A >= "
+                "m z_M^2: raise A or lower H0)"
+            )
+        if not bool(self.stable):
+            parts.append(f"unstable at the nu = 2 tuning z_M = {z:.6g} m (`modes`)")
+        if not bool(self.body_stable):
+            parts.append(
+                "the body pendulum (H0 = 0) at A/(mR) is unstable: C > 4A/3 makes "
+                "k = g (4A - 3C)/R negative (eq. 14)"
+            )
+        return "; ".join(parts)
 
 
 def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
@@ -521,7 +558,7 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
 
     # nu assignment of the two lesser roots: whichever makes w1 = -(1-s)H0/D.
     def mismatch(x):
-        dsg = free.replace(z_M=jnp.where(jnp.isfinite(x), x, 0.0) * scale)
+        dsg = _at_z(free, jnp.where(jnp.isfinite(x), x, 0.0) * scale)
         w1 = modes(dsg, earth).omega_nutation
         D = A * (x - 1)
         return jnp.abs(w1 * D + (1 - sv) * H0)
@@ -539,7 +576,8 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
     x_quad = jnp.where(bq >= 0, (bq + sq) / 2, 2 * cq / (sq - bq))
 
     z_nu2 = r_big * scale
-    w2 = modes(free.replace(z_M=z_nu2), earth).omega_precession
+    tuned = _at_z(design, z_nu2)
+    w2 = modes(_at_z(free, z_nu2), earth).omega_precession
     return Tuning(
         z_M_body=scale,
         z_M_nu1=x_nu1 * scale,
@@ -550,6 +588,9 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
         omega_precession=w2,
         period_precession=_periods(w2),
         exact=design.undamped,
+        feasible=constraints_of(GyroPendulum)["C"].holds(tuned),
+        stable=modes(tuned, earth).stable,
+        body_stable=body_pendulum_stable(design),
     )
 
 
@@ -559,7 +600,7 @@ def tuning_cubic(z_M: Scalar, design: GyroPendulum, earth: Earth | None = None):
     velocity corrector of gain $s$, $k D^2 - (1 - s)H_0^2(m z_M R - sA)$."""
     check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
-    d = design.replace(z_M=z_M)
+    d = _at_z(design, jnp.asarray(z_M, dtype=float))
     sv = d.velocity_correction
     D = d.m * z_M * earth.R - d.A
     return (
@@ -587,6 +628,13 @@ def tuning_residual(design: GyroPendulum, nu: int, earth: Earth | None = None):
     w = md.omega_nutation if nu == 1 else md.omega_precession
     q = (1 - design.velocity_correction) * design.H0
     return design.m * design.z_M - design.A / earth.R + q / (earth.R * w)
+
+
+def _at_z(design: GyroPendulum, z_M) -> GyroPendulum:
+    """`design` with `z_M` set, not validated: a root of the tuning cubic may
+    lie beyond what a rigid body allows (`Tuning.feasible` says so), and the
+    closed forms hold for any numbers."""
+    return eqx.tree_at(lambda d: d.z_M, design, z_M)
 
 
 __all__ = [
