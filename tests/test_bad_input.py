@@ -9,6 +9,7 @@ one line on stderr naming the option.
 """
 
 import importlib.util
+import json
 import math
 import pathlib
 
@@ -42,6 +43,9 @@ def rotor(**kw):
 
 
 SHIP = sj.default_ship_spectrum()
+REST = sj.AtRest(45.0)
+# The rigid-body range of C, as the message states it.
+RIGID = "`C` must be finite and in [0, 2 A - 2 m z_M^2]"
 KEY = jax.random.key(0)
 
 # (case id, call, the words the first line of the message must contain)
@@ -144,7 +148,79 @@ LIBRARY = [
         "`optimiser`",
     ),
     ("check_writable file", lambda: sj.check_writable(__file__ + "/sub"), "`--out`"),
-]
+    # A design no rigid body has: C <= 2 (A - m z_M^2) (parallel-axis theorem and
+    # the triangle inequality about the centre of mass), so A >= m z_M^2.
+    ("z_M 1 m: A < m z_M^2", lambda: gyro(z_M=1.0), RIGID + " kg m^2"),
+    ("z_M -0.05 m: C > 2 A_cm", lambda: gyro(z_M=-0.05), "which is [0, -0.002]"),
+    ("erection_limit<0", lambda: gyro(erection_limit=-1.0), "`erection_limit` must"),
+    # from_rotor: each part alone (the housing cannot make up for the rotor).
+    ("rotor_mass<0", lambda: rotor(rotor_mass=-0.2), "`rotor_mass` must be finite"),
+    ("rotor_A<0", lambda: rotor(rotor_A=-1e-3), "`rotor_A` must be finite and > 0"),
+    ("rotor_C>2 rotor_A", lambda: rotor(rotor_C=4e-3), "`rotor_C` must be finite and"),
+    ("housing_C>2 housing_A", lambda: rotor(housing_C=6e-3), "in [0, 2 housing_A]"),
+    ("housing_A<0", lambda: rotor(housing_A=-1e-4), "`housing_A` must be finite"),
+    ("rotor_mass str", lambda: rotor(rotor_mass="1.2"), "`rotor_mass` must be a real"),
+    ("DesignSpace infeasible corner", lambda: sj.DesignSpace(
+        gyro(), {"z_M/z_26": (0.01, 100.0), "H0": (0.5, 10.0)}), "`bounds`: a corner"),
+    # Times: refused before any solve (not a solver failure, not 2^20 steps).
+    ("simulate_linear t1<t0", lambda: sj.simulate_linear(gyro(), REST, 0.0, -10.0),
+        "`t1` = -10 s is before `t0` = 0 s"),
+    ("simulate_linear t1 nan", lambda: sj.simulate_linear(gyro(), REST, 0.0, NAN),
+        "`t1` must be a finite time"),
+    ("simulate_linear t0 inf", lambda: sj.simulate_linear(gyro(), REST, INF, 1.0),
+        "`t0` must be a finite time"),
+    ("simulate_nonlinear t1<t0",
+        lambda: sj.simulate_nonlinear(gyro(), REST, 0.0, -10.0), "`t1` = -10 s"),
+    ("simulate_nonlinear t1 nan",
+        lambda: sj.simulate_nonlinear(gyro(), REST, 0.0, NAN), "`t1` must be a finite"),
+    ("simulate_nonlinear t1 inf",
+        lambda: sj.simulate_nonlinear(gyro(), REST, 0.0, INF), "`t1` must be a finite"),
+    ("linear_closed_form ts back",
+        lambda: sj.linear_closed_form(gyro(), REST, jnp.array([10.0, 0.0])),
+        "`ts` must be increasing"),
+    ("linear_closed_form ts nan",
+        lambda: sj.linear_closed_form(gyro(), REST, jnp.array([0.0, NAN])),
+        "`ts` must be finite"),
+    ("compare_models ts inf",
+        lambda: sj.compare_models(gyro(), REST, jnp.array([0.0, INF])),
+        "`ts` must be finite"),
+]  # fmt: skip
+
+# Wrong types: a `TypeError` (that is also a `ValueError`) naming the argument
+# and the type expected, not an AttributeError from inside.
+TYPES = [
+    ("simulate_linear design dict",
+        lambda: sj.simulate_linear({"m": 2.0}, REST, 0.0, 1.0), "`design`"),
+    ("simulate_linear motion float",
+        lambda: sj.simulate_linear(gyro(), 45.0, 0.0, 1.0), "`motion`"),
+    ("simulate_linear t1 str",
+        lambda: sj.simulate_linear(gyro(), REST, 0.0, "10"), "`t1`"),
+    ("simulate_nonlinear design float",
+        lambda: sj.simulate_nonlinear(1.0, REST, 0.0, 1.0), "`design`"),
+    ("simulate_nonlinear motion str",
+        lambda: sj.simulate_nonlinear(gyro(), "ship", 0.0, 1.0), "`motion`"),
+    ("linear_closed_form design dict",
+        lambda: sj.linear_closed_form({}, REST, jnp.array([0.0, 1.0])), "`design`"),
+    ("compare_models motion str",
+        lambda: sj.compare_models(gyro(), "ship", jnp.array([0.0, 1.0])), "`motion`"),
+    ("modes design dict", lambda: sj.modes({"m": 2.0}), "`design`"),
+    ("modes earth float", lambda: sj.modes(gyro(), 6.371e6), "`earth`"),
+    ("tuning design float", lambda: sj.tuning(2.0), "`design`"),
+    ("fast_gyro_tuning design dict", lambda: sj.fast_gyro_tuning({}), "`design`"),
+    ("transfer_function design dict",
+        lambda: sj.transfer_function({}, 1.0), "`design`"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "call, words", [c[1:] for c in TYPES], ids=[c[0] for c in TYPES]
+)
+def test_library_wrong_type_raises_a_type_error_naming_it(call, words):
+    with pytest.raises(TypeError) as err:
+        call()
+    assert isinstance(err.value, ValueError)  # one `except ValueError` catches all
+    first = str(err.value).splitlines()[0]
+    assert first.startswith(words + " must be "), first
 
 
 @pytest.mark.parametrize(
@@ -225,7 +301,48 @@ CLI = [
         "v0",
     ),
     ("freefall lat 91", ["freefall", "--height", "100", "--lat", "91"], "--lat"),
-]
+    # Negative numbers in scientific notation parse, then meet the range check.
+    ("modes z_M -1", ["modes", *GYRO, "--z-M", "-1"], RIGID),
+    ("modes z_M 1 (A < m z_M^2)", ["modes", *GYRO, "--z-M", "1", "--H0", "2.5"],
+        "for A = 0.004, m = 2, z_M = 1"),
+    ("modes z_M -inf", ["modes", *GYRO, "--z-M", "-inf"], "`z_M` must be finite"),
+    ("modes m -2e-1", ["modes", "--m", "-2e-1", *GYRO[2:], "--z-M", "1e-4"],
+        "`m` must be finite and > 0 kg"),
+    ("modes damping -1e-3", ["modes", *GYRO, "--z-M", "1e-4", "--damping", "-1e-3"],
+        "`damping` must be finite and >= 0 N m s"),
+    ("modes erection -1e+2", ["modes", *GYRO, "--z-M", "1e-4", "--erection", "-1e+2"],
+        "`erection` must be finite and >= 0 N m/rad"),
+    ("response s 2.5", ["response", *GYRO, "--z-M", "1e-4", "--period", "10",
+        "--velocity-correction", "2.5"], "`velocity_correction` must be finite and in"),
+    ("response period -1e1", ["response", *GYRO, "--z-M", "1e-4", "--period", "-1e1"],
+        "`period`"),
+    ("tune C -3e-3", ["tune", "--m", "2", "--A", "4e-3", "--C", "-3e-3"],
+        "`C` must be finite and in [0, 2 A - 2 m z_M^2] kg m^2"),
+]  # fmt: skip
+
+# Answers that are right as numbers but describe no usable instrument: exit 0,
+# the JSON flag false and one line on stderr saying why (the `tune` contract).
+FLAGGED = [
+    ("tune H0 1e6: z_M 63 m", ["tune", *GYRO, "--H0", "1e6"], "feasible",
+        "infeasible: no rigid body has the nu = 2 tuning z_M = 63.2458 m"),
+    ("tune C > 4A/3", ["tune", "--m", "2", "--A", "4e-3", "--C", "6e-3", "--H0", "2.5"],
+        "body_pendulum_stable", "C > 4A/3"),
+    ("tune body C > 4A/3", ["tune", "--m", "2", "--A", "4e-3", "--C", "6e-3"],
+        "body_pendulum_stable", "the body pendulum (H0 = 0) at A/(mR) is unstable"),
+    ("modes C > 4A/3 unstable", ["modes", "--m", "2", "--A", "4e-3", "--C", "6e-3",
+        "--z-M", "1e-12"], "stable", "unstable"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "argv, key, words", [c[1:] for c in FLAGGED], ids=[c[0] for c in FLAGGED]
+)
+def test_cli_flags_what_no_instrument_can_be(capsys, argv, key, words):
+    code = cli_main([*argv, "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0 and "Traceback" not in err
+    assert json.loads(out)[key] is False
+    assert words in err.strip().splitlines()[-1], err
 
 
 @pytest.mark.parametrize("argv, words", [c[1:] for c in CLI], ids=[c[0] for c in CLI])
@@ -272,4 +389,4 @@ def test_program_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, words):
 
 def test_the_table_is_large_enough():
     # Issue 18 asks for at least 60 cases across the three kinds.
-    assert len(LIBRARY) + len(CLI) + len(PROGRAMS) >= 60
+    assert len(LIBRARY) + len(TYPES) + len(CLI) + len(PROGRAMS) + len(FLAGGED) >= 60

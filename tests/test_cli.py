@@ -253,7 +253,7 @@ def test_table_has_units(capsys):
         ),
         (
             ["tune", "--m", "1", "--A", "1", "--C", "5"],
-            "`C` must be finite and in [0, 2 A]",
+            "`C` must be finite and in [0, 2 A - 2 m z_M^2]",
         ),
         (
             ["tune", "--m", "1", "--A", "1", "--C", "1", "--R", "0"],
@@ -295,3 +295,46 @@ def test_console_entry_point_subprocess():
     )
     assert r.returncode == 2
     assert "`m` must be finite and > 0 kg" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("z", ["-1e-3", "-1E-3", "-.001", "-0.001"])
+def test_negative_numbers_in_any_notation_are_values(capsys, z):
+    # argparse alone takes '-1e-3' for an option ("expected one argument").
+    code, out, err = run(capsys, "modes", *GYRO, "--z-M", z, "--json")
+    assert code == 0, err
+    md = sj.modes(sj.GyroPendulum(2.0, 4e-3, 3e-3, -1e-3, 2.513274))
+    assert json.loads(out)["k"] == float(md.k) < 0  # M above A: k < 0
+    assert json.loads(out)["stable"] is True  # ... gyroscopically stable
+
+
+def test_options_and_their_values_are_not_confused():
+    from schuler_jax.cli import join_negative_values as join
+
+    assert join(["--z-M", "-1e-3", "--json"]) == ["--z-M=-1e-3", "--json"]
+    assert join(["--z-M=-1e-3"]) == ["--z-M=-1e-3"]
+    assert join(["--m", "-inf", "--A", "4e-3"]) == ["--m=-inf", "--A", "4e-3"]
+    # Not a number, or not after an option: left to argparse.
+    assert join(["--z-M", "--json"]) == ["--z-M", "--json"]
+    assert join(["-1e-3"]) == ["-1e-3"]
+    assert join(["--z-M", "-x"]) == ["--z-M", "-x"]
+
+
+def test_help_and_errors_read_the_design_constraints(capsys):
+    # The ranges are stated once, in GyroPendulum.__constraints__.
+    cs = sj.constraints_of(sj.GyroPendulum)
+    with pytest.raises(SystemExit):
+        main(["modes", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    for field in ("m", "A", "C", "damping", "erection"):
+        assert f"{cs[field].description}: {cs[field].words}" in out, field
+    code, _, err = run(capsys, "modes", *GYRO, "--z-M", "1e-4", "--damping=-1")
+    assert code == 2 and f"`damping` must be finite and {cs['damping'].words}" in err
+
+
+def test_tune_table_flags_an_infeasible_tuning(capsys):
+    code, out, err = run(capsys, "tune", *GYRO[:6], "--H0", "1e6")
+    assert code == 0
+    row = next(r for r in out.splitlines() if "feasible: C <= 2 (A - m z_M^2)" in r)
+    assert row.split()[-1] == "no"
+    assert err.startswith("schuler-jax tune: infeasible: no rigid body")
+    assert len(err.strip().splitlines()) == 1

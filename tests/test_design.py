@@ -245,3 +245,111 @@ def test_torques_default_to_zero_are_float64_and_travel_with_the_design():
     )
     with pytest.raises(Exception, match="`velocity_correction` must be finite"):
         make(3.0).block_until_ready()
+
+
+# --- a rigid body: C <= 2 (A - m z_M^2) ------------------------------------
+
+
+def test_the_rigid_body_constraint_is_the_parallel_axis_theorem():
+    # A disc (lamina) of mass 1 kg and radius 2 m, hung on its axis 0.5 m
+    # above its centre: A = m r^2/4 + m z^2 = 1.25, C = m r^2/2 = 2; about its
+    # centre its moments are (1, 1, 2), the triangle inequality's equality.
+    # Every number here is exact in binary, so the boundary is exact too.
+    disc = sj.GyroPendulum(m=1.0, A=1.25, C=2.0, z_M=0.5)
+    assert float(disc.C) == 2.0
+    for bad in (dict(A=1.25 - 1e-12), dict(z_M=0.5 + 1e-12), dict(C=2.0 + 1e-12)):
+        with pytest.raises(ValueError, match=r"`C` must be finite and in \[0, 2 A"):
+            sj.GyroPendulum(**{**dict(m=1.0, A=1.25, C=2.0, z_M=0.5), **bad})
+    # A solid sphere of radius r hung from its surface: A = 7/5 m r^2, C = 2/5
+    # m r^2, z_M = r; allowed with room, and M above A (z_M < 0) alike.
+    r = 0.1
+    sj.GyroPendulum(m=3.0, A=1.4 * 3 * r**2, C=0.4 * 3 * r**2, z_M=r)
+    sj.GyroPendulum(m=3.0, A=1.4 * 3 * r**2, C=0.4 * 3 * r**2, z_M=-r)
+    # The largest |z_M| of a design is sqrt((A - C/2)/m), either sign.
+    z_max = np.sqrt((GOOD["A"] - GOOD["C"] / 2) / GOOD["m"])
+    for sign in (1, -1):
+        sj.GyroPendulum(**{**GOOD, "z_M": sign * z_max * (1 - 1e-9)})
+        with pytest.raises(ValueError) as err:
+            sj.GyroPendulum(**{**GOOD, "z_M": sign * z_max * (1 + 1e-9)})
+        assert "for A = 0.004, m = 2, z_M = " in str(err.value)
+
+
+def test_the_rigid_body_constraint_under_jit_and_vmap():
+    # Traced, the check travels with `C` (as every check with its field):
+    # anything computed from the design uses it, e.g. the stiffness.
+    make = jax.jit(lambda z: sj.stiffness(sj.GyroPendulum(**{**GOOD, "z_M": z})))
+    assert np.isfinite(float(make(1e-4)))
+    with pytest.raises(Exception, match=r"`C` must be finite and in \[0, 2 A"):
+        make(1.0).block_until_ready()
+    ok = jax.vmap(
+        lambda z: sj.constraints_of(sj.GyroPendulum)["C"].holds(
+            sj.GyroPendulum(**GOOD), {"z_M": z}
+        )
+    )(jnp.array([0.0, 0.035, 0.036]))
+    assert ok.tolist() == [True, True, False]  # z_max = 0.0354 m
+
+
+def test_from_rotor_checks_each_part_alone():
+    parts = dict(rotor_mass=1.2, rotor_A=1.5e-3, rotor_C=1e-3, spin=2500.0,
+                 housing_mass=0.8, housing_A=2.5e-3, housing_C=5e-4)  # fmt: skip
+    sj.GyroPendulum.from_rotor(**parts)
+    # Each would pass as a sum (m = 0.6 kg, A = 1.5e-3 kg m^2 > 0, ...).
+    for field, value, words in [
+        ("rotor_mass", -0.2, "`rotor_mass` must be finite and > 0 kg (mass of the"),
+        ("rotor_A", -1e-3, "`rotor_A` must be finite and > 0 kg m^2"),
+        ("rotor_C", 3.1e-3, "`rotor_C` must be finite and in (0, 2 rotor_A] kg m^2"),
+        ("housing_mass", -0.1, "`housing_mass` must be finite and >= 0 kg"),
+        ("housing_C", 5.1e-3, "`housing_C` must be finite and in [0, 2 housing_A]"),
+    ]:
+        with pytest.raises(ValueError) as err:
+            sj.GyroPendulum.from_rotor(**{**parts, field: value})
+        assert str(err.value).startswith(words), err.value
+
+
+def test_constraint_ends_are_polynomials_in_fields():
+    class Body(eqx.Module):
+        m: jax.Array
+        A: jax.Array
+        z: jax.Array
+        lim: jax.Array
+        __constraints__ = {
+            "A": ("kg m^2", "[m z^2 + 0.5 m, inf)", ""),
+            "lim": ("rad", "(0, inf]", "a limit; inf: none"),
+        }
+
+    b = Body(*(jnp.asarray(x) for x in (2.0, 3.0, 1.0, np.inf)))
+    cs = sj.constraints_of(b)
+    A, lim = cs["A"], cs["lim"]
+    assert A.fields() == ("m", "z") and A.interval == "[m z^2 + 0.5 m, inf)"
+    assert float(A.bounds(b)[0]) == 2.0 * 1.0 + 0.5 * 2.0
+    assert bool(A.holds(b)) and not bool(A.holds(b, {"z": np.float64(1.1)}))
+    assert A.words == ">= m z^2 + 0.5 m kg m^2" and lim.words == "> 0 rad, or inf"
+    assert bool(lim.holds(b)) and not bool(lim.holds(b, {"lim": np.float64(np.nan)}))
+    assert not bool(lim.holds(b, {"lim": np.float64(-np.inf)}))
+
+    class Bad(eqx.Module):
+        x: jax.Array
+        __constraints__ = {"x": ("m", "[0, 2 A +]", "")}
+
+    with pytest.raises(ValueError, match="polynomial in fields"):
+        sj.constraints_of(Bad)
+
+
+def test_tuning_reads_the_same_constraint():
+    # H0 = 1e6 kg m^2/s asks for z_M = 63 m: computed, and flagged infeasible.
+    tn = sj.tuning(sj.GyroPendulum(**{**GOOD, "H0": 1e6}))
+    assert float(tn.z_M_nu2) == pytest.approx(63.2458, rel=1e-5)
+    assert not bool(tn.feasible) and bool(tn.body_stable)
+    assert "infeasible" in tn.verdict()
+    fine = sj.tuning(sj.GyroPendulum(**GOOD))
+    assert bool(fine.feasible & fine.stable & fine.body_stable) and fine.verdict() == ""
+    assert not bool(sj.tuning(sj.GyroPendulum(**{**GOOD, "C": 6e-3})).body_stable)
+    # The flag is the constructor's constraint: feasible exactly when buildable.
+    for H0 in (1e2, 1e3, 2e3):
+        tn = sj.tuning(sj.GyroPendulum(**{**GOOD, "H0": H0}))
+        try:
+            sj.GyroPendulum(**{**GOOD, "H0": H0, "z_M": tn.z_M_nu2})
+            built = True
+        except ValueError:
+            built = False
+        assert built == bool(tn.feasible), H0
