@@ -167,7 +167,7 @@ def _parse_terms(text: str):
     tokens, pos, text = [], 0, text.strip()
     while pos < len(text):
         t = _TOKEN.match(text, pos)
-        if t is None or t.end() == pos:
+        if t is None or t.end() == pos or t.lastgroup is None:
             return None
         tokens.append((t.lastgroup, t[t.lastgroup]))
         pos = t.end()

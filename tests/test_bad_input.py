@@ -373,6 +373,8 @@ PROGRAMS = [
     ("tune h0 bounds", ["--h0-bounds", "1"], "--h0-bounds"),
     ("tune span", ["--model", "linear-time", "--span", "-1"], "--span"),
     ("tune out is a file", ["--out", __file__], "--out"),
+    # A box whose corner no rigid body has (z_M = 6.3 cm at H0 = 10 kg m^2/s).
+    ("tune z box", ["--z-ratio-bounds", "0.01,100"], "a corner of the box is invalid"),
 ]
 
 
