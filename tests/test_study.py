@@ -245,12 +245,13 @@ def test_failed_points_are_masked_not_fatal(acc, freq_base):
     ds = run_study(
         acc,
         freq_base,
-        {"design.z_M": [-1e-1, 1.6e-4], "design.H0": [0.1, 2.5]},
+        {"design.z_M": [-3.5e-2, 1.6e-4], "design.H0": [0.1, 2.5]},
         chunk_size=64,
         progress=False,
     )
     # M above A: unstable for the slow rotor, gyroscopically stable (so
-    # computed) for the fast one, H0^2 + 4 A k = 6.22 > 0.
+    # computed) for the fast one, H0^2 + 4 A k = 6.24 > 0 (|z_M| = 3.5 cm: a
+    # rigid body needs C <= 2 (A - m z_M^2), so |z_M| <= 3.54 cm here).
     failed = np.array([[True, False], [False, False]])
     np.testing.assert_array_equal(ds["failed"].values, failed)
     assert np.isnan(ds["acc_rms"].values[failed]).all()
@@ -268,7 +269,7 @@ def test_linear_time_domain_failures_from_sol_result(design):
     ds = run_study(
         m,
         base,
-        {"design.z_M": [-1e-1, 1.6e-4], "design.H0": [0.1, 20.0]},
+        {"design.z_M": [-3.5e-2, 1.6e-4], "design.H0": [0.1, 20.0]},
         progress=False,
     )
     np.testing.assert_array_equal(ds["failed"].values, [[True, True], [False, True]])
@@ -328,7 +329,8 @@ class _Counting:
             {"design.A": [4e-3, 5e-4]},
             {},
             r"axis `design.A`: value 0.0005 is not allowed: `GyroPendulum.C` = "
-            r"0.0015 must lie in \[0, 2 A\] kg m\^2 .*, which is \[0, 0.001\]",
+            r"0.0015 must lie in \[0, 2 A - 2 m z_M\^2\] kg m\^2 .*, which is "
+            r"\[0, 0.000999898\]",
         ),
         (
             {"design.z_M": [1e-4], "design.H0": [1, 2]},
