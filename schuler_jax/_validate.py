@@ -94,10 +94,11 @@ def finite(name: str, value, unit: str = "") -> jax.Array:
 
 def constrained(owner, name: str, value, **fields) -> jax.Array:
     """A scalar field `name` of the class `owner` (or of a mapping name ->
-    `Constraint`), checked against the class's own constraint (`__constraints__`, the one statement of its range): the
-    message names the parameter, its range and unit, what it is, and, where
-    the range's ends depend on other fields (given in `fields`, already
-    checked), their values here.
+    `Constraint`), checked against the class's own constraint
+    (`__constraints__`, the one statement of its range). The message names
+    the parameter, its range and unit, what it is, and, where the range's ends
+    depend on other fields (given in `fields`, already checked), their values
+    here. Traced, the check travels with the returned array (`check`).
     """
     c = (owner if isinstance(owner, Mapping) else constraints_of(owner))[name]
     arr = as_scalar(name, value)
