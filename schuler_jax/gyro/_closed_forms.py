@@ -37,9 +37,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
+from .._constraints import constraints_of
 from .._custom_types import BoolScalar, Scalar
 from .._validate import is_concrete
 from ..carrier import Earth, default_earth
+from ._arguments import check_arguments
 from ._complex import cdiv, csqrt
 from ._design import GyroPendulum
 
@@ -50,6 +52,7 @@ def stiffness(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
     """Restoring stiffness $k = m g z_M - (3g/R)(C - A)$ [N m/rad], Magnus (1966),
     eq. (12): the pendulum moment of gravity minus the gravity-gradient moment.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     d = design
     return d.m * earth.g * d.z_M - 3 * earth.g / earth.R * (d.C - d.A)
@@ -188,6 +191,7 @@ def modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
 
     **Returns:** a `Modes`.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     A, H0 = design.A, design.H0
     k = stiffness(design, earth)
@@ -238,6 +242,7 @@ def complex_roots(
 
     **Returns:** `(w1, w2)`, complex128.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     A, H0, c, kappa = design.A, design.H0, design.damping, design.erection
     k = stiffness(design, earth)
@@ -272,6 +277,7 @@ def acceleration_brackets(
 
     **Returns:** `(B1, B2)`, complex128 [kg m].
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     w1, w2 = complex_roots(design, earth)
     R = earth.R
@@ -296,6 +302,7 @@ def fast_gyro_modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     $\\Im\\omega_2 \\approx \\kappa/H_0 + ck/H_0^2$, and the damping threshold
     $\\kappa A/H_0$.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     k = stiffness(design, earth)
     H0, A, c, kappa = design.H0, design.A, design.damping, design.erection
@@ -320,6 +327,7 @@ def body_pendulum_tuning(design: GyroPendulum, earth: Earth | None = None) -> Sc
     eq. (11): the reduced pendulum length equals the Earth radius. Uses `m` and
     `A` of `design` (its `z_M` and `H0` are ignored).
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     return design.A / (design.m * earth.R)
 
@@ -333,6 +341,7 @@ def body_pendulum_period(design: GyroPendulum, earth: Earth | None = None) -> Sc
     and `body_pendulum_stable` is false for $C > 4A/3$ (the vertical is
     unstable) and for $C = 4A/3$ (neutral). Uses `A` and `C` only.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     den = 4 * design.A - 3 * design.C
     ok = den > 0
@@ -345,12 +354,14 @@ def body_pendulum_period(design: GyroPendulum, earth: Earth | None = None) -> Sc
 
 def body_pendulum_stable(design: GyroPendulum) -> BoolScalar:
     """Whether the tuned body pendulum is stable on the vertical, $C < 4A/3$."""
+    check_arguments(design=design)
     return 3 * design.C < 4 * design.A
 
 
 def fast_gyro_tuning(design: GyroPendulum, earth: Earth | None = None) -> Scalar:
     """The fast-gyro Schuler tuning $z_M \\approx |H_0|/(m\\sqrt{Rg})$ [m],
     Magnus (1966), eq. (26) (uses `m` and `H0` of `design`)."""
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     return jnp.abs(design.H0) / (design.m * earth.orbital_speed)
 
@@ -446,6 +457,15 @@ class Tuning(eqx.Module):
     - `z_M_fast_gyro`: its leading term, eq. (26), $|H_0|/(m\\sqrt{Rg})$.
     - `omega_precession`: $\\omega_2$ at the exact $\\nu = 2$ tuning [rad/s].
     - `period_precession`: $2\\pi/|\\omega_2|$ there [s] (~84 min for a fast gyro).
+    - `feasible`: whether a rigid body can have the $\\nu = 2$ tuning:
+        $C \\le 2(A - m z_{M,\\nu=2}^2)$, the constraint of `GyroPendulum.C`
+        (false, e.g., for $H_0$ = 1e6 kg m^2/s with $A$ = 4e-3 kg m^2: 63 m).
+        The roots are computed regardless (the closed forms hold for any
+        numbers); a design is built only from a feasible one.
+    - `stable`: whether the design (its $H_0$ and torques) is stable at the
+        $\\nu = 2$ tuning (`modes`).
+    - `body_stable`: whether the body pendulum ($H_0 = 0$) at the tuning (11)
+        is stable: $3C < 4A$ (eq. 14; `body_pendulum_stable`).
     - `exact`: whether the tuning cancels a pole exactly: true without damping
         and erection. With either, the poles are complex and the numerator's
         zero is not on them for any real $z_M$ (`acceleration_brackets`); the
@@ -469,6 +489,32 @@ class Tuning(eqx.Module):
     omega_precession: Scalar
     period_precession: Scalar
     exact: BoolScalar
+    feasible: BoolScalar
+    stable: BoolScalar
+    body_stable: BoolScalar
+
+    def verdict(self) -> str:
+        """What is wrong with the tunings, in words (eager), or "" if
+        nothing: a $\\nu = 2$ tuning no rigid body can have, an unstable
+        design there, an unstable body pendulum."""
+        if not is_concrete(self.feasible, self.stable, self.body_stable):
+            raise ValueError("`Tuning.verdict()` needs concrete values (not traced).")
+        z = float(self.z_M_nu2)
+        parts = []
+        if not bool(self.feasible):
+            parts.append(
+                f"infeasible: no rigid body has the nu = 2 tuning z_M = {z:.6g} m "
+                "with this m, A and C (it needs C <= 2 (A - m z_M^2), so A >= "
+                "m z_M^2: raise A or lower H0)"
+            )
+        if not bool(self.stable):
+            parts.append(f"unstable at the nu = 2 tuning z_M = {z:.6g} m (`modes`)")
+        if not bool(self.body_stable):
+            parts.append(
+                "the body pendulum (H0 = 0) at A/(mR) is unstable: C > 4A/3 makes "
+                "k = g (4A - 3C)/R negative (eq. 14)"
+            )
+        return "; ".join(parts)
 
 
 def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
@@ -490,6 +536,7 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
 
     **Returns:** a `Tuning`.
     """
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
     m, A, C, H0 = design.m, design.A, design.C, design.H0
     sv = design.velocity_correction
@@ -505,7 +552,7 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
 
     # nu assignment of the two lesser roots: whichever makes w1 = -(1-s)H0/D.
     def mismatch(x):
-        dsg = free.replace(z_M=jnp.where(jnp.isfinite(x), x, 0.0) * scale)
+        dsg = _at_z(free, jnp.where(jnp.isfinite(x), x, 0.0) * scale)
         w1 = modes(dsg, earth).omega_nutation
         D = A * (x - 1)
         return jnp.abs(w1 * D + (1 - sv) * H0)
@@ -523,7 +570,8 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
     x_quad = jnp.where(bq >= 0, (bq + sq) / 2, 2 * cq / (sq - bq))
 
     z_nu2 = r_big * scale
-    w2 = modes(free.replace(z_M=z_nu2), earth).omega_precession
+    tuned = _at_z(design, z_nu2)
+    w2 = modes(_at_z(free, z_nu2), earth).omega_precession
     return Tuning(
         z_M_body=scale,
         z_M_nu1=x_nu1 * scale,
@@ -534,6 +582,9 @@ def tuning(design: GyroPendulum, earth: Earth | None = None) -> Tuning:
         omega_precession=w2,
         period_precession=_periods(w2),
         exact=design.undamped,
+        feasible=constraints_of(GyroPendulum)["C"].holds(tuned),
+        stable=modes(tuned, earth).stable,
+        body_stable=body_pendulum_stable(design),
     )
 
 
@@ -541,8 +592,9 @@ def tuning_cubic(z_M: Scalar, design: GyroPendulum, earth: Earth | None = None):
     """The cubic of the exact tuning condition (physics.md, eq. (25)) at `z_M` [m],
     $k D^2 - H_0^2 m z_M R$ with $D = m z_M R - A$ [kg^3 m^6 / s^2]; with a
     velocity corrector of gain $s$, $k D^2 - (1 - s)H_0^2(m z_M R - sA)$."""
+    check_arguments(design=design, earth=earth)
     earth = default_earth(earth)
-    d = design.replace(z_M=z_M)
+    d = _at_z(design, jnp.asarray(z_M, dtype=float))
     sv = d.velocity_correction
     D = d.m * z_M * earth.R - d.A
     return (
@@ -562,6 +614,7 @@ def tuning_residual(design: GyroPendulum, nu: int, earth: Earth | None = None):
     undamped design): with them the bracket is complex and never zero, see
     `acceleration_brackets`.
     """
+    check_arguments(design=design, earth=earth)
     if nu not in (1, 2):
         raise ValueError(f"`nu` must be 1 or 2, got {nu!r}.")
     earth = default_earth(earth)
@@ -569,6 +622,13 @@ def tuning_residual(design: GyroPendulum, nu: int, earth: Earth | None = None):
     w = md.omega_nutation if nu == 1 else md.omega_precession
     q = (1 - design.velocity_correction) * design.H0
     return design.m * design.z_M - design.A / earth.R + q / (earth.R * w)
+
+
+def _at_z(design: GyroPendulum, z_M) -> GyroPendulum:
+    """`design` with `z_M` set, not validated: a root of the tuning cubic may
+    lie beyond what a rigid body allows (`Tuning.feasible` says so), and the
+    closed forms hold for any numbers."""
+    return eqx.tree_at(lambda d: d.z_M, design, z_M)
 
 
 __all__ = [
