@@ -343,13 +343,16 @@ def test_float32_is_refused(earth):
 def test_vmapped_designs_report_failures_per_design(earth):
     motion = sj.AtRest(45.0, earth=earth)
     good = _gyro(125.0, earth)
-    zs = jnp.stack([good.z_M, -good.z_M * 1e5])  # the second cannot stand
+    # The second cannot stand: M above A (k < 0) and a rotor too slow to hold
+    # it, H0^2 + 4 A k < 0. (A z_M of -3 m, as before, is no rigid body:
+    # C <= 2 (A - m z_M^2).)
+    zs = jnp.stack([good.z_M, -good.z_M])
 
     @eqx.filter_jit
     @jax.vmap
     def run(z):
         sol = simulate_nonlinear(
-            good.replace(z_M=z),
+            good.replace(z_M=z, H0=jnp.where(z > 0, good.H0, 1e-3)),
             motion,
             0.0,
             20.0,
