@@ -48,9 +48,10 @@ def only(spectrum, *bands):
 def test_partial_fractions_give_the_transfer_function():
     d = gyro(z_M=1.7e-4)
     w1, w2, c1, c2 = modal_coefficients(d)
+    assert all(float(x.imag) == 0 for x in (w1, w2, c1, c2))  # undamped: real
     for W in (-3.0, -1e-3, 2e-4, 0.7, 900.0):
-        pf = float(c1 / (W - w1) + c2 / (W - w2))
-        G = float(transfer_function(d, W).acceleration.real)
+        pf = complex(c1 / (W - w1) + c2 / (W - w2))
+        G = complex(transfer_function(d, W).acceleration)
         assert pf == pytest.approx(G, rel=1e-11)
 
 
@@ -60,7 +61,7 @@ def test_horizon_kernel_is_the_time_average(offset):
     # acceleration terms of (24) for vdot = e^{iWt}, averaged with the weight
     # e^{-t/T}/T over [0, 60 T] by composite Gauss-Legendre in t.
     d = gyro(z_M=1.7e-4, H0=0.12)  # nutation 30 rad/s: cheap to resolve in t
-    w1, w2, c1, c2 = (float(x) for x in modal_coefficients(d))
+    w1, w2, c1, c2 = (float(x.real) for x in modal_coefficients(d))
     W = {"w2": w2 * (1 + 1e-4), "w1": w1 + 1e-4}.get(offset, offset)
     T = 200.0
     x, w = np.polynomial.legendre.leggauss(20)
@@ -78,7 +79,7 @@ def test_horizon_kernel_is_the_time_average(offset):
 
 def test_horizon_kernel_limits():
     d = gyro(z_M=1.7e-4)
-    w1, w2, c1, c2 = (float(x) for x in modal_coefficients(d))
+    w1, w2, c1, c2 = (float(x.real) for x in modal_coefficients(d))
     W = 0.37
     # Short memory: a(t) ~ i t (c1 + c2) and E[t^2] = 2 T^2.
     T = 1e-4
