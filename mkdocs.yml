@@ -115,6 +115,7 @@ nav:
       - api/objectives.md
       - api/optimisation.md
       - api/studies.md
+      - api/robust.md
   - api/freefall.md
   - api/plotting.md
   - api/float64.md

@@ -49,6 +49,15 @@ HELP = {
     "h0_bounds": "bounds on H0 [kg m^2/s] (rotor spin 500-10000 rad/s) (%(default)s)",
     "z_ratio_bounds": "bounds on z_M relative to the fast-gyro tuning (26) "
     "(%(default)s)",
+    "classical": "the classical problem: z_M and H0 only, undamped, nominal "
+    "(the main job before robust design; its numbers unchanged)",
+    "spin_bounds": "robust design: rotor spin bounds [rad/s] of the rotor "
+    "(C_R = 1e-3 kg m^2; 30 000 rpm at most) (%(default)s)",
+    "damping_bounds": "robust design: damping bounds [N m s] (%(default)s)",
+    "erection_bounds": "robust design: erection gain bounds [N m/rad] (%(default)s)",
+    "samples": "robust design: Monte Carlo points of the tolerances and the "
+    "operating envelope (%(default)s; common random numbers, seeded by --seed)",
+    "quantile": "robust design: the quantile optimised (%(default)s)",
 }
 
 
@@ -71,6 +80,12 @@ def parse(argv):
     a("--h0-bounds", default="0.5,10", help=HELP["h0_bounds"])
     a("--z-ratio-bounds", default="0.01,100", help=HELP["z_ratio_bounds"])
     a("--grid", type=int, default=31, help="landscape grid size (%(default)s)")
+    a("--classical", action="store_true", help=HELP["classical"])
+    a("--spin-bounds", default="500,3141.6", help=HELP["spin_bounds"])
+    a("--damping-bounds", default="1e-3,1", help=HELP["damping_bounds"])
+    a("--erection-bounds", default="0,1e-2", help=HELP["erection_bounds"])
+    a("--samples", type=int, default=64, help=HELP["samples"])
+    a("--quantile", type=float, default=0.95, help=HELP["quantile"])
     a("--out", default="results/tune_gyro", help="output folder")
     a("--no-figures", action="store_true", help="skip the figures")
     a("--fresh", action="store_true", help="ignore an existing checkpoint")
@@ -177,6 +192,8 @@ def run(args) -> int:
     if args.steps is None:
         args.steps = 40 if args.model == "linear" else 8
     check_args(args)
+    if args.model == "linear" and not args.classical:
+        return run_robust(args, t_start)
     # Before any work: the results must have somewhere to go.
     sj.check_writable(args.out)
     sj.remove_stale_temporaries(args.out)  # left only by a killed run
@@ -190,7 +207,7 @@ def run(args) -> int:
     config = {
         k: v
         for k, v in vars(args).items()
-        if k not in ("out", "no_figures", "fresh", "grid")
+        if k not in ("out", "no_figures", "fresh", "grid", *ROBUST_OPTIONS)
         # The frequency-domain run's key stays what it was before these options.
         and not (args.model == "linear" and k in ("span", "seed"))
     }
@@ -240,6 +257,142 @@ def run(args) -> int:
         f"wrote {args.out}/results.json" + ("" if args.no_figures else " and figures")
     )
     return 0
+
+
+# Options of the robust design only (not part of the classical run's key).
+ROBUST_OPTIONS = (
+    "classical",
+    "spin_bounds",
+    "damping_bounds",
+    "erection_bounds",
+    "samples",
+    "quantile",
+)
+# The rotor of the built-in design (`GyroPendulum.floated_gyro_vertical`).
+ROTOR_C = 1e-3
+
+
+def run_robust(args, t_start) -> int:
+    """The default problem: z_M, the rotor spin (H0), damping and erection of
+    a buildable gyro vertical, optimised nominally and robustly (the
+    `--quantile` of the objective over the default tolerances and operating
+    envelope, `default_uncertainty`), compared with the classical Schuler
+    tuning, with the robust optimum's tolerance budget."""
+    if not (0 < args.quantile < 1):
+        raise ValueError(f"`--quantile` must be in (0, 1), got {args.quantile}.")
+    if args.samples < 8:
+        raise ValueError(f"`--samples` must be an integer >= 8, got {args.samples}.")
+    sj.check_writable(args.out)
+    sj.remove_stale_temporaries(args.out)
+    frequency, _, _, base = build_problem(args)
+    earth = sj.Earth()
+    space = sj.DesignSpace(
+        base,
+        {
+            "z_M/z_26": _pair(args.z_ratio_bounds, "z-ratio-bounds"),
+            "spin": _pair(args.spin_bounds, "spin-bounds"),
+            "damping": _pair(args.damping_bounds, "damping-bounds"),
+            "erection": _pair(args.erection_bounds, "erection-bounds"),
+        },
+        earth=earth,
+        rotor_C=ROTOR_C,
+    )
+    # The start: the built-in design with a mid-range damping and erection.
+    lo = {f: float(np.exp(v)) for f, v in zip(space.fields, space.lower, strict=True)}
+    start = base.replace(damping=(lo["damping"] * 1e1), erection=1e-3)
+    uncertainty = sj.default_uncertainty(frequency)
+    robust = sj.RobustObjective(
+        frequency,
+        uncertainty,
+        "quantile",
+        q=args.quantile,
+        method="monte_carlo",
+        n=args.samples,
+        seed=args.seed,
+    )
+    # An independent check of every design: other points, four times as many.
+    check = sj.RobustObjective(
+        frequency,
+        uncertainty,
+        "quantile",
+        q=args.quantile,
+        method="monte_carlo",
+        n=4 * args.samples,
+        seed=args.seed + 1,
+    )
+    config = {
+        k: v for k, v in vars(args).items() if k not in ("out", "no_figures", "fresh")
+    }
+    results = {}
+    for name, objective in (("nominal", frequency), ("robust", robust)):
+        print(f"== {name} optimum")
+        results[name] = sj.optimise(
+            sj.LogObjective(objective, space),
+            space.from_design(start),
+            optimiser=args.optimiser,
+            steps=args.steps,
+            learning_rate=args.lr,
+            checkpoint=os.path.join(args.out, f"checkpoint_{name}.eqx"),
+            config={**config, "problem": name},
+            fresh=args.fresh,
+        )
+    nominal = space.to_design(results["nominal"].theta)
+    best = space.to_design(results["robust"].theta)
+    schuler = base.replace(z_M=sj.tuning(base, earth).z_M_nu2)
+    designs = {
+        "Schuler exact nu=2": schuler,
+        "nominal optimum": nominal,
+        "robust optimum": best,
+    }
+    rows = [sj.robust_summary(k, d, frequency, check) for k, d in designs.items()]
+    print()
+    print(sj.robust_table(rows, args.quantile))
+    # The tolerance budget of the robust optimum, for 25 % more error than
+    # under the declared tolerances.
+    J_robust = robust(best)
+    target = 1.25**2 * J_robust
+    budget = sj.tolerance_budget(robust, best, target, iterations=40)
+    declared = {f: d.scale for f, d in uncertainty.design.items()}
+    print()
+    print(sj.budget_table(budget, declared, target))
+    print(f"\n{args.steps} steps per optimisation, {time.time() - t_start:.1f} s")
+    out = {
+        "rows": rows,
+        "quantile": args.quantile,
+        "samples": args.samples,
+        "budget_target_arcsec": float(np.sqrt(target)) / ARCSEC,
+        "budget": {
+            key: {f: float(v) for f, v in budget[key].items()}
+            for key in ("alone", "shared")
+        },
+        "budget_combined_arcsec": float(np.sqrt(budget["combined"])) / ARCSEC,
+        "declared": {f: float(v) for f, v in declared.items()},
+        "steps": {k: r.steps for k, r in results.items()},
+        "resumed_from_step": {k: r.resumed_from for k, r in results.items()},
+        "loss_path": {k: np.asarray(r.values).tolist() for k, r in results.items()},
+        "config": config,
+    }
+    sj.atomic_write_json(os.path.join(args.out, "results.json"), out)
+    if not args.no_figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        fig = sj.plot_bode(
+            best,
+            periods=np.geomspace(1e-3, 3e4, 800),
+            earth=earth,
+            compare=schuler,
+            labels=("robust optimum", "Schuler nu = 2"),
+            parts=("acceleration",),
+        )
+        sj.save_figure(fig, os.path.join(args.out, "bode.png"), close=True)
+    print(
+        f"wrote {args.out}/results.json" + ("" if args.no_figures else " and bode.png")
+    )
+    return 0
+
+
+ARCSEC = math.pi / (180 * 3600)
 
 
 def figures(args, objective, base, best, schuler, path, earth):

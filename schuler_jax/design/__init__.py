@@ -39,6 +39,14 @@ from ._optimise import (
     optimise as optimise,
 )
 from ._replay import replay as replay
+from ._robust import (
+    NormalTolerance as NormalTolerance,
+    OperatingRange as OperatingRange,
+    RobustObjective as RobustObjective,
+    Uncertainty as Uncertainty,
+    UniformTolerance as UniformTolerance,
+    harrell_davis_weights as harrell_davis_weights,
+)
 from ._scenarios import (
     default_time_objective as default_time_objective,
     default_time_scenarios as default_time_scenarios,
@@ -49,4 +57,12 @@ from ._time_objectives import (
     TimeObjective as TimeObjective,
     TimeScenario as TimeScenario,
     soft_peak as soft_peak,
+)
+from ._tolerances import (
+    budget_table as budget_table,
+    default_uncertainty as default_uncertainty,
+    robust_summary as robust_summary,
+    robust_table as robust_table,
+    sensitivity as sensitivity,
+    tolerance_budget as tolerance_budget,
 )
