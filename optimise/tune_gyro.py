@@ -324,11 +324,13 @@ def run_robust(args, t_start) -> int:
         k: v for k, v in vars(args).items() if k not in ("out", "no_figures", "fresh")
     }
     results = {}
+    theta = space.from_design(start)
     for name, objective in (("nominal", frequency), ("robust", robust)):
+        # The robust optimisation starts from the nominal optimum.
         print(f"== {name} optimum")
         results[name] = sj.optimise(
             sj.LogObjective(objective, space),
-            space.from_design(start),
+            theta,
             optimiser=args.optimiser,
             steps=args.steps,
             learning_rate=args.lr,
@@ -336,6 +338,7 @@ def run_robust(args, t_start) -> int:
             config={**config, "problem": name},
             fresh=args.fresh,
         )
+        theta = results[name].theta
     nominal = space.to_design(results["nominal"].theta)
     best = space.to_design(results["robust"].theta)
     schuler = base.replace(z_M=sj.tuning(base, earth).z_M_nu2)
@@ -351,7 +354,7 @@ def run_robust(args, t_start) -> int:
     # under the declared tolerances.
     J_robust = robust(best)
     target = 1.25**2 * J_robust
-    budget = sj.tolerance_budget(robust, best, target, iterations=40)
+    budget = sj.tolerance_budget(robust, best, target)
     declared = {f: d.scale for f, d in uncertainty.design.items()}
     print()
     print(sj.budget_table(budget, declared, target))
@@ -366,6 +369,7 @@ def run_robust(args, t_start) -> int:
             for key in ("alone", "shared")
         },
         "budget_combined_arcsec": float(np.sqrt(budget["combined"])) / ARCSEC,
+        "budget_not_limiting": budget["capped"],
         "declared": {f: float(v) for f, v in declared.items()},
         "steps": {k: r.steps for k, r in results.items()},
         "resumed_from_step": {k: r.resumed_from for k, r in results.items()},

@@ -256,6 +256,10 @@ PROGRAMS = [
     ("tune h0 bounds", ["--h0-bounds", "1"], "--h0-bounds"),
     ("tune span", ["--model", "linear-time", "--span", "-1"], "--span"),
     ("tune out is a file", ["--out", __file__], "--out"),
+    ("tune samples", ["--samples", "2"], "--samples"),
+    ("tune quantile", ["--quantile", "1.5"], "--quantile"),
+    ("tune damping bounds", ["--damping-bounds", "1"], "--damping-bounds"),
+    ("tune unstable box", ["--damping-bounds", "0,1"], "unstable"),
 ]
 
 

@@ -22,7 +22,9 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 PROGRAM = [sys.executable, str(ROOT / "optimise" / "tune_gyro.py")]
-SHORT = ["--steps", "4", "--no-figures"]
+# The classical problem (z_M, H0): the fault handling is the same for the
+# robust one, which `test_objectives` runs.
+SHORT = ["--classical", "--steps", "4", "--no-figures"]
 # results.json entries that describe the run, not the result.
 RUN_ONLY = ("resumed_from_step",)
 

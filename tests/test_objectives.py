@@ -288,6 +288,7 @@ def test_main_job_runs_and_writes_results(tmp_path):
     cmd = [
         sys.executable,
         "optimise/tune_gyro.py",
+        "--classical",
         "--steps",
         "3",
         "--grid",
@@ -309,3 +310,30 @@ def test_main_job_runs_and_writes_results(tmp_path):
         assert (out / fig).stat().st_size > 10_000
     assert not [p for p in os.listdir(out) if "tmp" in p]
     assert math.isfinite(res["rows"][-1]["rms_total_arcsec"])
+
+
+def test_main_job_default_is_the_robust_design(tmp_path):
+    # The default problem on short settings: three designs, each nominal and
+    # under the tolerances, and the robust optimum's tolerance budget.
+    out = tmp_path / "robust"
+    cmd = [sys.executable, "optimise/tune_gyro.py", "--steps", "2", "--samples", "8"]
+    cmd += ["--no-figures", "--out", str(out)]
+    r = subprocess.run(
+        cmd,
+        capture_output=True,
+        text=True,
+        cwd=os.path.dirname(os.path.dirname(__file__)),
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "tolerance budget" in r.stdout and "robust optimum" in r.stdout
+    res = json.load(open(out / "results.json"))
+    names = [row["design"] for row in res["rows"]]
+    assert names == ["Schuler exact nu=2", "nominal optimum", "robust optimum"]
+    for row in res["rows"]:
+        # The quantile of the mean square is at least its median, and the
+        # mean under tolerances and envelope is finite and positive.
+        assert 0 < row["nominal_arcsec"] and 0 < row["mean_arcsec"] < math.inf
+        assert row["q_arcsec"] > 0
+    assert set(res["budget"]["alone"]) == {"z_M", "H0", "damping", "erection"}
+    assert all(v > 0 for v in res["budget"]["shared"].values())
+    assert not [p for p in os.listdir(out) if "tmp" in p]

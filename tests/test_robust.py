@@ -174,10 +174,11 @@ def test_tolerance_budget_closed_form():
     target = 1.5
     b = sj.tolerance_budget(r, d, target)
     np.testing.assert_allclose(b["floor"], 1.0, rtol=1e-14)
-    np.testing.assert_allclose(b["alone"]["z_M"], np.sqrt(3 * 0.5 / 1e8), rtol=1e-10)
-    np.testing.assert_allclose(b["alone"]["H0"], np.sqrt(3 * 0.5 / 0.5), rtol=1e-10)
-    np.testing.assert_allclose(b["shared"]["z_M"], np.sqrt(3 * 0.25 / 1e8), rtol=1e-10)
-    np.testing.assert_allclose(b["combined"], target, rtol=1e-9)
+    np.testing.assert_allclose(b["alone"]["z_M"], np.sqrt(3 * 0.5 / 1e8), rtol=1e-7)
+    np.testing.assert_allclose(b["alone"]["H0"], np.sqrt(3 * 0.5 / 0.5), rtol=1e-7)
+    np.testing.assert_allclose(b["shared"]["z_M"], np.sqrt(3 * 0.25 / 1e8), rtol=1e-7)
+    np.testing.assert_allclose(b["combined"], target, rtol=1e-6)
+    assert not any(b["capped"].values())
 
 
 def test_tolerance_budget_checked_by_direct_sampling():
@@ -194,7 +195,7 @@ def test_tolerance_budget_checked_by_direct_sampling():
     )
     r = sj.RobustObjective(obj, unc, "mean", order=4)
     target = 4 * obj(d)
-    b = sj.tolerance_budget(r, d, target, iterations=40)
+    b = sj.tolerance_budget(r, d, target)
     check = sj.RobustObjective(obj, unc, "mean", method="monte_carlo", n=256, seed=7)
     v = check.with_scales(b["shared"]).values(d)
     mean, se = float(jnp.mean(v)), float(jnp.std(v) / np.sqrt(v.size))

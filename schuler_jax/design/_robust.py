@@ -449,7 +449,7 @@ class RobustObjective(AbstractObjective):
         order: int = 5,
         worst_levels: int = 3,
         devices=None,
-        chunk: int = 4,
+        chunk: int = 8,
     ):
         ensure_x64()
         if not isinstance(objective, AbstractObjective):

@@ -91,6 +91,23 @@ def _bisect_scale(fn, target, lo, hi, iterations):
     return jnp.where(fn(hi) <= target, hi, jnp.where(fn(lo) > target, lo, a))
 
 
+@eqx.filter_jit
+def _solve_scales(robust, design, index, levels, lo, hi, iterations):
+    """For each budgeted field (`index` into the declared fields), the largest
+    scale with only that field toleranced whose statistic is <= its level;
+    one compiled program for all fields (vmapped)."""
+    names = robust.uncertainty.design_fields
+
+    def one(i, level, a, b):
+        def fn(s):
+            scales = jnp.zeros(len(names)).at[i].set(s)
+            return robust.with_scales(dict(zip(names, scales, strict=True)))(design)
+
+        return _bisect_scale(fn, level, a, b, iterations)
+
+    return jax.vmap(one)(index, levels, lo, hi)
+
+
 def tolerance_budget(
     robust: RobustObjective,
     design: GyroPendulum,
@@ -98,7 +115,7 @@ def tolerance_budget(
     *,
     fields=None,
     span: float = 1e4,
-    iterations: int = 60,
+    iterations: int = 30,
 ) -> dict:
     """The largest tolerance of each design field that keeps the robust
     objective at or below `target`, alone and as a shared budget.
@@ -112,51 +129,61 @@ def tolerance_budget(
     - `target`: the robust objective's allowed value [rad^2]; it must exceed
         its value with every field's tolerance at zero.
     - `fields`: the fields to budget (default all declared design fields).
-    - `span`: the search runs over [declared / span, declared * span].
-    - `iterations`: geometric bisection steps (60 resolve the span to 1e-14
-        relative).
+    - `span`: the search runs over [declared / span, declared * span], and
+        for a relative tolerance to at most 1 (100 %: the field keeps its
+        sign).
+    - `iterations`: geometric bisection steps (static; 30 resolve a span of
+        1e8 to 2e-8 relative).
 
     **Returns:** dict with `alone` (field -> the largest scale with only that
     field toleranced [sigma or half-width, in the field's unit or relative]),
     `shared` (field -> the scale when the target's excess over the
     zero-tolerance value is shared equally among the fields, each taking
     its share alone), `floor` (the statistic with all tolerances zero),
-    and `combined` (the statistic with every field at its shared scale:
-    close to `target` where the fields' contributions add, as they do to
-    second order for independent tolerances).
+    `combined` (the statistic with every field at its shared scale: close to
+    `target` where the fields' contributions add, as they do to second order
+    for independent tolerances), and `capped` (field -> whether the search
+    reached its upper end: that tolerance does not limit the design).
 
     The statistic is assumed to grow with each tolerance (true near an
     optimum); the search reports the bracket's end when it does not cross.
     """
     unc = robust.uncertainty
-    fields = tuple(fields or unc.design)
+    names = unc.design_fields
+    fields = tuple(fields or names)
     for f in fields:
-        if f not in unc.design:
+        if f not in names:
             raise ValueError(
-                f"`fields`: {f!r} has no declared tolerance; declared: {list(unc.design)}."
+                f"`fields`: {f!r} has no declared tolerance; declared: {list(names)}."
             )
     target = positive("target", target, "rad^2")
-    declared = {f: unc.design[f].scale for f in unc.design}
-    zero = {f: 0.0 for f in unc.design}
-    floor = robust.with_scales(zero)(design)
+    declared = unc.design
+    floor = robust.with_scales({f: 0.0 for f in names})(design)
     target = eqx.error_if(
         target,
         target <= floor,
         "`target` must exceed the robust objective with zero tolerances.",
     )
-
-    def solve(f, level):
-        def fn(s):
-            return robust.with_scales({**zero, f: s})(design)
-
-        s0 = jnp.where(declared[f] > 0, declared[f], 1.0)
-        return _bisect_scale(fn, level, s0 / span, s0 * span, iterations)
-
-    alone = {f: solve(f, target) for f in fields}
+    index = jnp.asarray([names.index(f) for f in fields])
+    s0 = jnp.stack(
+        [jnp.where(declared[f].scale > 0, declared[f].scale, 1.0) for f in fields]
+    )
+    cap = jnp.asarray([1.0 if declared[f].relative else jnp.inf for f in fields])
+    lo, hi = s0 / span, jnp.minimum(s0 * span, cap)
+    ones = jnp.ones(len(fields))
+    alone = _solve_scales(robust, design, index, target * ones, lo, hi, iterations)
     share = floor + (target - floor) / len(fields)
-    shared = {f: solve(f, share) for f in fields}
-    combined = robust.with_scales({**zero, **shared})(design)
-    return {"alone": alone, "shared": shared, "floor": floor, "combined": combined}
+    shared = _solve_scales(robust, design, index, share * ones, lo, hi, iterations)
+    combined = robust.with_scales(
+        {**{f: 0.0 for f in names}, **dict(zip(fields, shared, strict=True))}
+    )(design)
+    return {
+        "alone": dict(zip(fields, alone, strict=True)),
+        "shared": dict(zip(fields, shared, strict=True)),
+        "floor": floor,
+        "combined": combined,
+        "capped": {f: bool(a >= h) for f, a, h in zip(fields, alone, hi, strict=True)},
+    }
 
 
 def default_uncertainty(objective) -> Uncertainty:
@@ -250,9 +277,10 @@ def budget_table(budget: dict, declared: dict, target) -> str:
         "-" * len(head),
     ]
     for f in budget["alone"]:
+        mark = " (not limiting)" if budget.get("capped", {}).get(f) else ""
         lines.append(
             f"{f:<12}{float(declared[f]):>14.4g}{float(budget['alone'][f]):>14.4g}"
-            f"{float(budget['shared'][f]):>14.4g}"
+            f"{float(budget['shared'][f]):>14.4g}{mark}"
         )
     lines.append(
         f"all fields at their shared tolerance: "
