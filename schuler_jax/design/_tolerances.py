@@ -92,15 +92,15 @@ def _bisect_scale(fn, target, lo, hi, iterations):
 
 
 @eqx.filter_jit
-def _solve_scales(robust, design, index, levels, lo, hi, iterations):
+def _solve_scales(robust, design, index, levels, lo, hi, base, iterations):
     """For each budgeted field (`index` into the declared fields), the largest
-    scale with only that field toleranced whose statistic is <= its level;
-    one compiled program for all fields (vmapped)."""
+    scale, the other fields at their `base` scales, whose statistic is <= its
+    level; one compiled program for all fields (vmapped)."""
     names = robust.uncertainty.design_fields
 
     def one(i, level, a, b):
         def fn(s):
-            scales = jnp.zeros(len(names)).at[i].set(s)
+            scales = base.at[i].set(s)
             return robust.with_scales(dict(zip(names, scales, strict=True)))(design)
 
         return _bisect_scale(fn, level, a, b, iterations)
@@ -137,9 +137,10 @@ def tolerance_budget(
 
     **Returns:** dict with `alone` (field -> the largest scale with only that
     field toleranced [sigma or half-width, in the field's unit or relative]),
-    `shared` (field -> the scale when the target's excess over the
-    zero-tolerance value is shared equally among the fields, each taking
-    its share alone), `floor` (the statistic with all tolerances zero),
+    `shared` (field -> the scale when the target's excess is shared equally
+    among the limiting fields, each taking its share alone with the
+    non-limiting fields held at their declared tolerance, which is also
+    their entry), `floor` (the statistic with all tolerances zero),
     `combined` (the statistic with every field at its shared scale: close to
     `target` where the fields' contributions add, as they do to second order
     for independent tolerances), and `capped` (field -> whether the search
@@ -171,18 +172,35 @@ def tolerance_budget(
     cap = jnp.asarray([1.0 if declared[f].relative else jnp.inf for f in fields])
     lo, hi = s0 / span, jnp.minimum(s0 * span, cap)
     ones = jnp.ones(len(fields))
-    alone = _solve_scales(robust, design, index, target * ones, lo, hi, iterations)
-    share = floor + (target - floor) / len(fields)
-    shared = _solve_scales(robust, design, index, share * ones, lo, hi, iterations)
-    combined = robust.with_scales(
-        {**{f: 0.0 for f in names}, **dict(zip(fields, shared, strict=True))}
-    )(design)
+    zeros = jnp.zeros(len(names))
+    alone = _solve_scales(
+        robust, design, index, target * ones, lo, hi, zeros, iterations
+    )
+    capped = alone >= hi
+    # The fields that do not limit the design (their search reached its end)
+    # keep their declared tolerance; the others share the rest of the target.
+    held = {
+        f: jnp.where(c, declared[f].scale, 0.0)
+        for f, c in zip(fields, capped, strict=True)
+    }
+    base = {**{f: 0.0 for f in names}, **held}
+    floor_held = robust.with_scales(base)(design)
+    n_limiting = jnp.maximum(jnp.sum(~capped), 1).astype(jnp.float64)
+    share = floor_held + (target - floor_held) / n_limiting
+    base_vec = jnp.stack([jnp.asarray(base[f], dtype=jnp.float64) for f in names])
+    solved = _solve_scales(
+        robust, design, index, share * ones, lo, hi, base_vec, iterations
+    )
+    shared = jnp.where(capped, jnp.stack([held[f] for f in fields]), solved)
+    combined = robust.with_scales({**base, **dict(zip(fields, shared, strict=True))})(
+        design
+    )
     return {
         "alone": dict(zip(fields, alone, strict=True)),
         "shared": dict(zip(fields, shared, strict=True)),
         "floor": floor,
         "combined": combined,
-        "capped": {f: bool(a >= h) for f, a, h in zip(fields, alone, hi, strict=True)},
+        "capped": {f: bool(c) for f, c in zip(fields, capped, strict=True)},
     }
 
 
