@@ -58,6 +58,8 @@ HELP = {
     "samples": "robust design: Monte Carlo points of the tolerances and the "
     "operating envelope (%(default)s; common random numbers, seeded by --seed)",
     "quantile": "robust design: the quantile optimised (%(default)s)",
+    "initial_tilt": "robust design: rms tilt [rad] left by start-up or a shock, "
+    "whose settling the objective adds (SettlingObjective; %(default)s)",
 }
 
 
@@ -86,6 +88,7 @@ def parse(argv):
     a("--erection-bounds", default="0,1e-2", help=HELP["erection_bounds"])
     a("--samples", type=int, default=64, help=HELP["samples"])
     a("--quantile", type=float, default=0.95, help=HELP["quantile"])
+    a("--initial-tilt", type=float, default=1e-4, help=HELP["initial_tilt"])
     a("--out", default="results/tune_gyro", help="output folder")
     a("--no-figures", action="store_true", help="skip the figures")
     a("--fresh", action="store_true", help="ignore an existing checkpoint")
@@ -267,6 +270,7 @@ ROBUST_OPTIONS = (
     "erection_bounds",
     "samples",
     "quantile",
+    "initial_tilt",
 )
 # The rotor of the built-in design (`GyroPendulum.floated_gyro_vertical`).
 ROTOR_C = 1e-3
@@ -284,7 +288,14 @@ def run_robust(args, t_start) -> int:
         raise ValueError(f"`--samples` must be an integer >= 8, got {args.samples}.")
     sj.check_writable(args.out)
     sj.remove_stale_temporaries(args.out)
+    if not (math.isfinite(args.initial_tilt) and args.initial_tilt > 0):
+        raise ValueError(
+            f"`--initial-tilt` must be finite and > 0 rad, got {args.initial_tilt}."
+        )
     frequency, _, _, base = build_problem(args)
+    # The acceleration-induced error and the settling of an initial tilt: the
+    # error damping and erection add, and the one they remove.
+    frequency = sj.SettlingObjective(frequency, args.initial_tilt)
     earth = sj.Earth()
     space = sj.DesignSpace(
         base,

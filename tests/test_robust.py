@@ -265,3 +265,39 @@ def test_robust_objective_vmaps_over_designs():
     zs = jnp.linspace(Z0 - 1e-5, Z0 + 1e-5, 5)
     v = eqx.filter_vmap(lambda z: r(_design(z=Z0).replace(z_M=z)))(zs)
     np.testing.assert_allclose(v, 1.0 + 1e8 * ((zs - Z0) ** 2 + 1e-12 / 3), rtol=1e-12)
+
+
+def test_settling_matches_the_free_response_of_17():
+    # The homogeneous (17) with the torques, A d'' + (c - i H0) d' + (k - i
+    # kappa) d = 0 from d(0) = 1, d'(0) = 0, integrated with scipy, and the
+    # exponentially weighted mean of |d|^2 carried as an extra state.
+    from scipy.integrate import solve_ivp
+
+    d = sj.GyroPendulum.floated_gyro_vertical(1.6e-4).replace(
+        H0=0.02, damping=2e-3, erection=2e-4
+    )
+    k = float(sj.modes(d).k)
+    A, H0, c, kap, T = float(d.A), float(d.H0), 2e-3, 2e-4, 5.0
+
+    def rhs(t, y):
+        z, v = y[0] + 1j * y[1], y[2] + 1j * y[3]
+        acc = -((c - 1j * H0) * v + (k - 1j * kap) * z) / A
+        return [v.real, v.imag, acc.real, acc.imag, abs(z) ** 2 * np.exp(-t / T) / T]
+
+    sol = solve_ivp(
+        rhs, (0, 60 * T), [1, 0, 0, 0, 0], method="DOP853", rtol=1e-12, atol=1e-14
+    )
+    expected = sol.y[4, -1]
+    np.testing.assert_allclose(sj.settling_mean_square(d, 1.0, T), expected, rtol=1e-8)
+    # Undamped: the tilt stays (mean square -> tilt^2 as T grows); erection
+    # without damping makes the nutation grow: +inf.
+    und = d.replace(H0=2.5, damping=0.0, erection=0.0)
+    np.testing.assert_allclose(sj.settling_mean_square(und, 1e-4, 1e6), 1e-8, rtol=1e-4)
+    assert sj.settling_mean_square(und.replace(erection=1e-3), 1e-4) == np.inf
+    # The wrapper adds it to the objective as a term.
+    obj = sj.FrequencyObjective(sj.default_ship_spectrum())
+    s = sj.SettlingObjective(obj, 1e-4)
+    J, terms = s.evaluate(d.replace(H0=2.5))
+    np.testing.assert_allclose(
+        J, obj(d.replace(H0=2.5)) + terms["settling"], rtol=1e-14
+    )

@@ -51,6 +51,10 @@ from ._scenarios import (
     default_time_objective as default_time_objective,
     default_time_scenarios as default_time_scenarios,
 )
+from ._settling import (
+    SettlingObjective as SettlingObjective,
+    settling_mean_square as settling_mean_square,
+)
 from ._study import run_study as run_study
 from ._summary import design_summary as design_summary, summary_table as summary_table
 from ._time_objectives import (

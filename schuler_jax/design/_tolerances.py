@@ -24,6 +24,7 @@ from ._robust import (
     Uncertainty,
     UniformTolerance,
 )
+from ._settling import SettlingObjective
 
 # rad per arc-second.
 _ARCSEC = math.pi / (180 * 3600)
@@ -223,14 +224,18 @@ def default_uncertainty(objective) -> Uncertainty:
         "damping": UniformTolerance(0.2, relative=True),
         "erection": UniformTolerance(0.1, relative=True),
     }
+    # A SettlingObjective holds the frequency objective as `objective`.
+    pre = "objective." if isinstance(objective, SettlingObjective) else ""
     bands = objective.spectrum.bands
     conditions = {}
     if "roll" in bands:
-        conditions["spectrum.bands.roll.rms"] = OperatingRange(0.15, 0.45)
+        conditions[pre + "spectrum.bands.roll.rms"] = OperatingRange(0.15, 0.45)
         if hasattr(bands["roll"], "peak_period"):
-            conditions["spectrum.bands.roll.peak_period"] = OperatingRange(8.0, 12.0)
+            conditions[pre + "spectrum.bands.roll.peak_period"] = OperatingRange(
+                8.0, 12.0
+            )
     if "vibration" in bands:
-        conditions["spectrum.bands.vibration.rms"] = OperatingRange(0.1, 0.3)
+        conditions[pre + "spectrum.bands.vibration.rms"] = OperatingRange(0.1, 0.3)
     return Uncertainty(design, conditions)
 
 
