@@ -30,6 +30,7 @@ try:
     import numpy as np
 
     import schuler_jax as sj
+    from schuler_jax.cli import join_negative_values
 except KeyboardInterrupt:  # Ctrl-C while the libraries load: nothing to save
     print("tune_gyro: interrupted", file=sys.stderr)
     sys.exit(130)
@@ -92,7 +93,8 @@ def parse(argv):
     a("--out", default="results/tune_gyro", help="output folder")
     a("--no-figures", action="store_true", help="skip the figures")
     a("--fresh", action="store_true", help="ignore an existing checkpoint")
-    return p.parse_args(argv)
+    # `--lr -1e-3`: a negative number is the option's value (then range-checked).
+    return p.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
 
 
 def _pair(s, name):
