@@ -375,6 +375,10 @@ PROGRAMS = [
     ("tune out is a file", ["--out", __file__], "--out"),
     # A box whose corner no rigid body has (z_M = 6.3 cm at H0 = 10 kg m^2/s).
     ("tune z box", ["--z-ratio-bounds", "0.01,100"], "a corner of the box is invalid"),
+    ("tune samples", ["--samples", "2"], "--samples"),
+    ("tune quantile", ["--quantile", "1.5"], "--quantile"),
+    ("tune damping bounds", ["--damping-bounds", "1"], "--damping-bounds"),
+    ("tune unstable box", ["--damping-bounds", "0,1"], "unstable"),
 ]
 
 

@@ -48,9 +48,10 @@ def only(spectrum, *bands):
 def test_partial_fractions_give_the_transfer_function():
     d = gyro(z_M=1.7e-4)
     w1, w2, c1, c2 = modal_coefficients(d)
+    assert all(float(x.imag) == 0 for x in (w1, w2, c1, c2))  # undamped: real
     for W in (-3.0, -1e-3, 2e-4, 0.7, 900.0):
-        pf = float(c1 / (W - w1) + c2 / (W - w2))
-        G = float(transfer_function(d, W).acceleration.real)
+        pf = complex(c1 / (W - w1) + c2 / (W - w2))
+        G = complex(transfer_function(d, W).acceleration)
         assert pf == pytest.approx(G, rel=1e-11)
 
 
@@ -60,7 +61,7 @@ def test_horizon_kernel_is_the_time_average(offset):
     # acceleration terms of (24) for vdot = e^{iWt}, averaged with the weight
     # e^{-t/T}/T over [0, 60 T] by composite Gauss-Legendre in t.
     d = gyro(z_M=1.7e-4, H0=0.12)  # nutation 30 rad/s: cheap to resolve in t
-    w1, w2, c1, c2 = (float(x) for x in modal_coefficients(d))
+    w1, w2, c1, c2 = (float(x.real) for x in modal_coefficients(d))
     W = {"w2": w2 * (1 + 1e-4), "w1": w1 + 1e-4}.get(offset, offset)
     T = 200.0
     x, w = np.polynomial.legendre.leggauss(20)
@@ -78,7 +79,7 @@ def test_horizon_kernel_is_the_time_average(offset):
 
 def test_horizon_kernel_limits():
     d = gyro(z_M=1.7e-4)
-    w1, w2, c1, c2 = (float(x) for x in modal_coefficients(d))
+    w1, w2, c1, c2 = (float(x.real) for x in modal_coefficients(d))
     W = 0.37
     # Short memory: a(t) ~ i t (c1 + c2) and E[t^2] = 2 T^2.
     T = 1e-4
@@ -287,6 +288,7 @@ def test_main_job_runs_and_writes_results(tmp_path):
     cmd = [
         sys.executable,
         "optimise/tune_gyro.py",
+        "--classical",
         "--steps",
         "3",
         "--grid",
@@ -308,3 +310,30 @@ def test_main_job_runs_and_writes_results(tmp_path):
         assert (out / fig).stat().st_size > 10_000
     assert not [p for p in os.listdir(out) if "tmp" in p]
     assert math.isfinite(res["rows"][-1]["rms_total_arcsec"])
+
+
+def test_main_job_default_is_the_robust_design(tmp_path):
+    # The default problem on short settings: three designs, each nominal and
+    # under the tolerances, and the robust optimum's tolerance budget.
+    out = tmp_path / "robust"
+    cmd = [sys.executable, "optimise/tune_gyro.py", "--steps", "2", "--samples", "8"]
+    cmd += ["--no-figures", "--out", str(out)]
+    r = subprocess.run(
+        cmd,
+        capture_output=True,
+        text=True,
+        cwd=os.path.dirname(os.path.dirname(__file__)),
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "tolerance budget" in r.stdout and "robust optimum" in r.stdout
+    res = json.load(open(out / "results.json"))
+    names = [row["design"] for row in res["rows"]]
+    assert names == ["Schuler exact nu=2", "nominal optimum", "robust optimum"]
+    for row in res["rows"]:
+        # The quantile of the mean square is at least its median, and the
+        # mean under tolerances and envelope is finite and positive.
+        assert 0 < row["nominal_arcsec"] and 0 < row["mean_arcsec"] < math.inf
+        assert row["q_arcsec"] > 0
+    assert set(res["budget"]["alone"]) == {"z_M", "H0", "damping", "erection"}
+    assert all(v > 0 for v in res["budget"]["shared"].values())
+    assert not [p for p in os.listdir(out) if "tmp" in p]
