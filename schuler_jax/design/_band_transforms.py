@@ -21,8 +21,8 @@ $h$), so a short, fixed Gauss-Legendre rule in $\ln w$ on the band's panels
 integrates it to round-off whatever $\Im z$ is, and the logarithm is exact.
 Far from the support the plain rule is already exact to round-off: each panel
 is given a region, $|\Im\ln z| < \delta_j$ and $\Re\ln z$ within $\delta_j$ of
-the panel, $\delta_j$ its half-width in $\ln w$; outside it, the panel's
-Gauss-Legendre error is below $(1 + \sqrt2)^{-2n}$ (Bernstein ellipse), and
+the panel, $\delta_j$ twice its half-width in $\ln w$; outside it, the panel's
+Gauss-Legendre error is below $(2 + \sqrt5)^{-2n}$ (Bernstein ellipse), and
 inside it $h(z)$ stays of the order of the band's own values (the regions are
 chosen so: $h$ grows off the real axis, like any Gaussian).
 
@@ -32,7 +32,7 @@ Analytic continuations: `LogNormalBand` is one entire function of $\ln z$;
 peak where the peak factor grows fastest off the axis; `TabulatedBand` is
 linear on each table interval, integrated in closed form near the pole and
 by Gauss-Legendre elsewhere. Other bands have no continuation here:
-`band_transform` returns `None` and the objective integrates them on
+`spectrum_transform` leaves them out and the objective integrates them on
 pole-graded nodes (method "quadrature").
 """
 
@@ -44,65 +44,33 @@ from ..carrier import LogNormalBand, TabulatedBand, WaveBand
 from ..carrier._spectrum import _log_nodes
 
 # Gauss-Legendre nodes per panel: outside a panel's region the rule's error is
-# below (1 + sqrt 2)^(-2n) = 6e-13 of the integrand's scale for n = 16.
-NODES = 16
+# below (2 + sqrt 5)^(-2n) = 3e-13 of the integrand's scale for n = 10.
+NODES = 10
+# A panel's region reaches REGION half-widths from it (in ln z).
+REGION = 2.0
 # Log-normal bands: 8 equal panels in ln w over +-7 standard deviations (the
 # support of `LogNormalBand._log_panels`); half-width 0.875 s, so the
-# continuation grows at most by exp(0.875^2 / 2) = 1.5 in a panel's region.
+# continuation grows at most by exp((2 * 0.875)^2 / 2) = 4.6 in a region.
 _LOGNORMAL_PANELS = 8
 # JONSWAP panels in x = w / w_p over [0.4, 1000] (the support of
-# `WaveBand._log_panels`), graded towards the peak x = 1, an edge.
-_WAVE_EDGES_LOW = (0.4, 0.55, 0.7, 0.8, 0.87, 0.92, 0.96, 1.0)
+# `WaveBand._log_panels`), graded towards the peak x = 1, an edge, where the
+# peak factor grows fastest off the axis.
+_WAVE_EDGES_LOW = (0.4, 0.55, 0.68, 0.77, 0.84, 0.89, 0.93, 0.965, 1.0)
 _WAVE_EDGES_HIGH = (
-    *(1.0, 1.04, 1.08, 1.13, 1.19, 1.27, 1.37, 1.5, 1.7, 2.0, 2.5),
-    *(3.3, 4.5, 6.5, 10.0, 16.0, 27.0, 48.0, 90.0, 180.0, 400.0, 1000.0),
+    *(1.0, 1.03, 1.065, 1.1, 1.15, 1.21, 1.29, 1.4, 1.55, 1.8, 2.2, 3.0),
+    *(4.5, 7.5, 14.0, 30.0, 70.0, 170.0, 420.0, 1000.0),
 )
 
 
-def _gl_log(edges_ln, n):
-    """Nodes w, weights (for dw) and per-panel (ln a, ln b) of n-point
-    Gauss-Legendre in ln w."""
-    w, q = _log_nodes(edges_ln, n)
-    return w, q, edges_ln[:-1], edges_ln[1:]
-
-
-def _near(z, ua, ub):
-    """Whether complex `z` (shape (P,)) lies in any panel's region (module
-    docstring): |Im ln z| < delta, Re ln z within delta of [ua, ub]."""
-    zeta = jnp.log(z)
-    x, y = zeta.real[:, None], zeta.imag[:, None]
-    d = (ub - ua)[None, :] / 2
-    inside = (jnp.abs(y) < d) & (x > ua[None, :] - d) & (x < ub[None, :] + d)
-    return jnp.any(inside, axis=1)
-
-
 class _Piece:
-    """One analytic piece of a band: Gauss-Legendre nodes `w`, weights `q`,
-    values `h` of $h$ at the nodes, the piece's support [a, b], its panels'
-    ln-edges and the continuation `hc` (complex z -> complex h(z))."""
+    """One analytic piece of a band: its panels' ln-edges, the
+    continuation `hc` (complex z -> complex h(z)) and the real `h`."""
 
-    def __init__(self, edges_ln, h, hc, n):
-        self.w, self.q, self.ua, self.ub = _gl_log(edges_ln, n)
-        self.h = h(self.w)
-        self.a, self.b = jnp.exp(edges_ln[0]), jnp.exp(edges_ln[-1])
-        self.hc = hc
-
-    def transform(self, z):
-        """$H(z)$ over this piece, z of shape (P,)."""
-        r = 1.0 / (self.w[None, :] - z[:, None])
-        A = r @ (self.q * self.h).astype(r.dtype)
-        near = _near(z, self.ua, self.ub)
-        # Evaluated only where used; elsewhere at a harmless point on the
-        # support (finite values and gradients through the `where`; off the
-        # axis a JONSWAP continuation can overflow).
-        z_s = jnp.where(near, z, jnp.sqrt(self.a * self.b) + 0j)
-        B = r @ self.q.astype(r.dtype)
-        L = jnp.log((self.b - z_s) / (self.a - z_s))
-        sub = self.hc(z_s) * (L - B)
-        return A + jnp.where(near, sub, 0.0)
+    def __init__(self, edges_ln, h, hc):
+        self.edges_ln, self.h, self.hc = edges_ln, h, hc
 
 
-def _lognormal_pieces(band: LogNormalBand, n):
+def _lognormal_pieces(band: LogNormalBand):
     w0 = 2 * jnp.pi / band.period
     s = band.width
     scale = 0.5 * band.rms**2 / (s * jnp.sqrt(2 * jnp.pi))
@@ -111,40 +79,32 @@ def _lognormal_pieces(band: LogNormalBand, n):
     def h(w):
         return scale * jnp.exp(-0.5 * (jnp.log(w / w0) / s) ** 2) / w
 
-    def hc(z):
-        lz = jnp.log(z / w0) / s
-        return scale * jnp.exp(-0.5 * lz**2) / z
-
-    return [_Piece(edges, h, hc, n)]
+    return [_Piece(edges, h, h)]
 
 
-def _wave_pieces(band: WaveBand, n):
+def _wave_pieces(band: WaveBand):
     wp = 2 * jnp.pi / band.peak_period
     # The normalisation of `WaveBand.shape`, as it computes it.
     w_n, wt = _log_nodes(band._log_panels(), 64)
     norm = jnp.sum(wt * band._raw(w_n))
-    scale = 0.5 * band.rms**2 / norm
+    scale = 0.5 * band.rms**2 / (norm * wp)
+    log_gamma = jnp.log(band.gamma)
 
     def make(sigma, edges_x):
-        def raw(x):
-            # `WaveBand._raw` with this piece's width, for real or complex x.
+        def h(w):
+            # `WaveBand._raw` with this piece's width, for real or complex w.
+            x = w / wp
             peak = jnp.exp(-((x - 1) ** 2) / (2 * sigma**2))
             x4 = 1 / (x * x) ** 2
-            return 5 * x4 / x * jnp.exp(-1.25 * x4 + peak * jnp.log(band.gamma)) / wp
-
-        def h(w):
-            return scale * raw(w / wp)
-
-        def hc(z):
-            return scale * raw(z / wp)
+            return scale * 5 * x4 / x * jnp.exp(-1.25 * x4 + peak * log_gamma)
 
         edges = jnp.log(wp) + jnp.log(jnp.asarray(edges_x))
-        return _Piece(edges, h, hc, n)
+        return _Piece(edges, h, h)
 
     return [make(0.07, _WAVE_EDGES_LOW), make(0.09, _WAVE_EDGES_HIGH)]
 
 
-class _TabulatedPieces:
+class _Tabulated:
     """A `TabulatedBand`: linear in w on each table interval [a_j, b_j]:
     $\\int_j h/(w - z) = m_j(b_j - a_j) + h_j(z)\\ln((b_j - z)/(a_j - z))$ near
     the pole (within two interval widths), n-point Gauss-Legendre in w
@@ -154,7 +114,7 @@ class _TabulatedPieces:
         om, g = band.omega, band.density * 0.5
         self.a, self.b = om[:-1], om[1:]
         self.ha, self.slope = g[:-1], (g[1:] - g[:-1]) / (om[1:] - om[:-1])
-        x, wt = (jnp.asarray(v) for v in gauss_legendre(n))
+        x, wt = (jnp.asarray(v) for v in gauss_legendre(max(n, 12)))
         half, mid = (self.b - self.a) / 2, (self.b + self.a) / 2
         self.w = mid[:, None] + half[:, None] * x[None, :]
         self.q = half[:, None] * wt[None, :]
@@ -173,30 +133,125 @@ class _TabulatedPieces:
         return jnp.sum(jnp.where(near, closed, gl), axis=1)
 
 
-def band_transform(band, n: int = NODES):
-    """The Cauchy transform of a band, $z \\mapsto F_b(z) = \\int S_b(W)/(W -
-    z)\\,dW$ for complex `z` with $\\Im z > 0$ (module docstring), as a function
-    of an array of shape (P,); `None` for a band without a continuation here."""
+def _pieces(band):
     if isinstance(band, LogNormalBand):
-        pieces = _lognormal_pieces(band, n)
-    elif isinstance(band, WaveBand):
-        pieces = _wave_pieces(band, n)
-    elif isinstance(band, TabulatedBand):
-        pieces = [_TabulatedPieces(band, n)]
-    else:
-        return None
-    alpha = band.asymmetry
+        return _lognormal_pieces(band)
+    if isinstance(band, WaveBand):
+        return _wave_pieces(band)
+    return None
+
+
+def has_transform(band) -> bool:
+    """Whether `band` has an analytic continuation here (module docstring)."""
+    return isinstance(band, LogNormalBand | WaveBand | TabulatedBand)
+
+
+def spectrum_transform(spectrum, n: int = NODES):
+    """The Cauchy transforms of a `MixedSpectrum`'s bands, $F_b(z) = \\int
+    S_b(W)/(W - z)\\,dW$ (module docstring), for the bands that have one.
+
+    All bands' Gauss-Legendre nodes are evaluated against all poles at once
+    (one kernel array of shape (2P, nodes), in real arithmetic, and small
+    matrix products per band and per analytic piece), the spectrum's own
+    values once per call, not per design.
+
+    **Returns:** a function: complex z of shape (P,), $\\Im z > 0$ -> dict band
+    name -> $F_b(z)$ of shape (P,) (complex128).
+    """
+    names, pieces, tabulated = [], [], {}
+    for name, band in spectrum.bands.items():
+        if isinstance(band, TabulatedBand):
+            tabulated[name] = (_Tabulated(band, n), band.asymmetry)
+            continue
+        ps = _pieces(band)
+        if ps is None:
+            continue
+        names.append(name)
+        pieces += [(len(names) - 1, p) for p in ps]
+    x, wt = (jnp.asarray(v) for v in gauss_legendre(n))
+    # Per piece: nodes, weights for dw, panel edges; stacked over all pieces.
+    ws, qs, hs, band_of, piece_of, ua, ub, pan_piece = [], [], [], [], [], [], [], []
+    for j, (b, p) in enumerate(pieces):
+        e = p.edges_ln
+        lo, hi = e[:-1], e[1:]
+        half = (hi - lo) / 2
+        u = ((lo + hi) / 2)[:, None] + half[:, None] * x[None, :]
+        w = jnp.exp(u).ravel()
+        ws.append(w)
+        qs.append((half[:, None] * wt[None, :]).ravel() * w)
+        hs.append(p.h(w))
+        band_of += [b] * w.shape[0]
+        piece_of += [j] * w.shape[0]
+        ua.append(lo)
+        ub.append(hi)
+        pan_piece += [j] * lo.shape[0]
+    nb, npc = len(names), len(pieces)
+    if npc:
+        w, qh, q = (
+            jnp.concatenate(v)
+            for v in (ws, [a * b for a, b in zip(qs, hs, strict=True)], qs)
+        )
+        # Static node ranges of each piece (contiguous, in piece order).
+        sizes = [v.shape[0] for v in ws]
+        starts = [sum(sizes[:j]) for j in range(npc)]
+        seg = [(s0, s0 + n0) for s0, n0 in zip(starts, sizes, strict=True)]
+        ua, ub = jnp.concatenate(ua), jnp.concatenate(ub)
+        pan_1h = jnp.asarray(pan_piece)[:, None] == jnp.arange(npc)[None, :]
+        a = jnp.stack([jnp.exp(p.edges_ln[0]) for _, p in pieces])
+        b = jnp.stack([jnp.exp(p.edges_ln[-1]) for _, p in pieces])
+        band_pc = [bi for bi, _ in pieces]
+        alpha = jnp.stack([spectrum.bands[k].asymmetry for k in names])
 
     def F(z):
         # Real nodes against complex poles: mixed arithmetic is intended.
         with jax.numpy_dtype_promotion("standard"):
             z = jnp.asarray(z, dtype=jnp.complex128)
-            zz = jnp.concatenate([z, -z])
-            H = sum(p.transform(zz) for p in pieces)
             P = z.shape[0]
-            return (1 + alpha) * H[:P] - (1 - alpha) * H[P:]
+            zz = jnp.concatenate([z, -z])
+            out = {}
+            if npc:
+                H = _merged(
+                    zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb
+                )
+                Fz = (1 + alpha) * H[:P] - (1 - alpha) * H[P:]
+                out = {k: Fz[:, i] for i, k in enumerate(names)}
+            for k, (t, al) in tabulated.items():
+                Ht = t.transform(zz)
+                out[k] = (1 + al) * Ht[:P] - (1 - al) * Ht[P:]
+            return out
 
     return F
 
 
-__all__ = ["NODES", "band_transform"]
+def _merged(zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb):
+    """$H_b(z)$ for all bands at all `zz` (shape (2P,)): the plain rule, plus
+    the subtraction on the pieces whose region holds z."""
+    x, y = zz.real[:, None], zz.imag[:, None]
+    dx = w[None, :] - x
+    den = dx * dx + y * y
+    # 1/(w - z) = (dx + i y) / (dx^2 + y^2), z = x + i y.
+    rr, ri = dx / den, y / den
+    zeta = jnp.log(zz)
+    zr, zi = zeta.real[:, None], zeta.imag[:, None]
+    d = REGION * (ub - ua)[None, :] / 2
+    inside = (jnp.abs(zi) < d) & (zr > ua[None, :] - d) & (zr < ub[None, :] + d)
+    near = jnp.any(inside[:, :, None] & pan_1h[None], axis=1)
+    # Evaluated only where used; elsewhere at a harmless point on the support
+    # (finite values and gradients through the `where`; off the axis a
+    # JONSWAP continuation can overflow).
+    z_s = jnp.where(near, zz[:, None], jnp.sqrt(a * b)[None, :] + 0j)
+    L = jnp.log((b[None, :] - z_s) / (a[None, :] - z_s))
+    H = [jnp.zeros(zz.shape, dtype=jnp.complex128) for _ in range(nb)]
+    for j, ((s0, s1), (_, p)) in enumerate(zip(seg, pieces, strict=True)):
+        r_r, r_i = rr[:, s0:s1], ri[:, s0:s1]
+        # Weighted sums as reductions, not dots: under vmap a dot becomes one
+        # tiny batched matrix product per design, far slower on a CPU.
+        qh_j, q_j = qh[None, s0:s1], q[None, s0:s1]
+        A = jax.lax.complex(jnp.sum(r_r * qh_j, 1), jnp.sum(r_i * qh_j, 1))
+        B = jax.lax.complex(jnp.sum(r_r * q_j, 1), jnp.sum(r_i * q_j, 1))
+        sub = p.hc(z_s[:, j]) * (L[:, j] - B)
+        H[band_pc[j]] = H[band_pc[j]] + A + jnp.where(near[:, j], sub, 0.0)
+    return jnp.stack(H, axis=1)
+
+
+__all__ = ["NODES", "has_transform", "spectrum_transform"]

@@ -64,7 +64,7 @@ from .._x64 import ensure_x64
 from ..carrier import Earth, default_earth
 from ..gyro import GyroPendulum, complex_roots
 from ..gyro._complex import cdiv, cscale
-from ._band_transforms import band_transform
+from ._band_transforms import spectrum_transform
 
 
 def _residues(design: GyroPendulum, earth: Earth, w1, w2):
@@ -152,7 +152,7 @@ def exact_band_mean_squares(
     design: GyroPendulum, spectrum, earth: Earth | None, horizon
 ) -> tuple[dict, jax.Array]:
     """Per band, $2\\Re\\sum_\\nu \\beta_\\nu F_b(p_\\nu)$ (module docstring) for
-    the bands that have a Cauchy transform (`band_transform`), `+inf` for an
+    the bands that have a Cauchy transform (`spectrum_transform`), `+inf` for an
     unstable design; `horizon=None` is $1/T = 0$. Also returns whether the
     result is usable: False where `horizon` is None and a mode is undamped
     (the stationary variance of an undamped resonance is infinite; the caller
@@ -187,13 +187,13 @@ def _exact(design, spectrum, earth, horizon):
     b1 = x12 / (w1 - jnp.conj(w2) + ie)
     b2 = jnp.conj(x12) / (w2 - jnp.conj(w1) + ie)
     p = jnp.stack([w1 + ie, w2 + ie])
+    Fs = spectrum_transform(spectrum)(p)
     out = {}
-    for name, band in spectrum.bands.items():
-        F = band_transform(band)
-        if F is None:
+    for name in spectrum.bands:
+        Fp = Fs.get(name)
+        if Fp is None:
             out[name] = None
             continue
-        Fp = F(p)
         v = 2 * (d1 * Fp[0].imag + d2 * Fp[1].imag + (b1 * Fp[0] + b2 * Fp[1]).real)
         out[name] = jnp.where(stable, v, jnp.inf)
     return out, usable
