@@ -1,7 +1,19 @@
 """Benchmark of the design objective and the main job's optimisation.
 
-Run: `python bench/bench_objectives.py`. Prints, side by side in one run:
+Run: `python bench/bench_objectives.py` (`--skip-optimum` for part 0 only).
+Prints, side by side in one run:
 
+0. the main job's objective (the default `FrequencyObjective` of
+   `optimise/tune_gyro.py`: `default_ship_spectrum()`, bands manoeuvre, roll,
+   vibration, horizon 4 h) at batch 1, 100 and 10,000, value and value +
+   gradient, designs/s (medians, compile excluded), method "exact" (the
+   default) against method "quadrature" (the former default; batch 10,000 of
+   it is skipped: minutes per repeat); the peak memory of each compiled
+   batch (XLA's memory analysis: arguments + outputs + temporaries) and the
+   process's peak resident memory; and the largest relative error against a
+   slow adaptive reference (`tests/_frequency_reference.py`, scipy quad at
+   epsrel 1e-13) over a grid of designs with resonances inside the bands,
+   undamped, lightly and heavily damped;
 1. the cost of the frequency-domain objective and of its gradient (the ratio
    is what reverse-mode AD charges for the gradient);
 2. time to the optimum of the main job's problem (z_M/z_26, H0 under the
@@ -14,7 +26,10 @@ Run: `python bench/bench_objectives.py`. Prints, side by side in one run:
 Medians of repeats; compile time reported separately.
 """
 
+import os
+import resource
 import statistics
+import sys
 import time
 
 import jax
@@ -40,7 +55,104 @@ def median_time(fn, repeats=20):
     return statistics.median(ts)
 
 
+def throughput(repeats=3):
+    """Part 0 (module docstring)."""
+    base = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-4)
+    spectrum = sj.default_ship_spectrum()
+    print(
+        "0. The main job's objective (FrequencyObjective, default ship spectrum, 4 h)"
+    )
+    print(
+        f"   {'method':<11}{'batch':>7}  {'value [designs/s]':>18}  "
+        f"{'value+grad [designs/s]':>23}  {'peak memory [MB]':>17}"
+    )
+    for method in ("exact", "quadrature"):
+        obj = sj.FrequencyObjective(spectrum, method=method)
+        for n in (1, 100, 10_000):
+            if method == "quadrature" and n == 10_000:
+                print(f"   {method:<11}{n:>7}  (skipped: minutes per repeat)")
+                continue
+            z = jnp.linspace(0.8, 1.2, n) * float(sj.tuning(base).z_M_nu2)
+            c = jnp.linspace(0.0, 0.05, n)
+            designs = jax.vmap(
+                lambda z, c: base.replace(z_M=z, damping=c, erection=c / 20)
+            )(z, c)
+            row = []
+            mem = 0.0
+            for grad in (False, True):
+                if n == 1:
+                    one = jax.tree.map(lambda x: x[0], designs)
+                    fn = jax.jit(
+                        lambda d, o=obj, g=grad: (jax.value_and_grad(o) if g else o)(d)
+                    )
+                    arg = one
+                else:
+                    chunk = min(n, 2048)
+                    fn = jax.jit(
+                        lambda d, o=obj, c=chunk, g=grad: o.batch(
+                            d, chunk=c, gradient=g
+                        )
+                    )
+                    arg = designs
+                compiled = fn.lower(arg).compile()
+                ma = compiled.memory_analysis()
+                if ma is not None:
+                    mem = max(
+                        mem,
+                        (
+                            ma.argument_size_in_bytes
+                            + ma.output_size_in_bytes
+                            + ma.temp_size_in_bytes
+                        )
+                        / 1e6,
+                    )
+                jax.block_until_ready(compiled(arg))
+                t = median_time(lambda f=compiled, a=arg: f(a), repeats)
+                row.append(n / t)
+            print(
+                f"   {method:<11}{n:>7}  {row[0]:>18.3g}  {row[1]:>23.3g}  {mem:>17.1f}"
+            )
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
+    print(f"   peak resident memory of this process: {rss:.0f} MB")
+    accuracy(spectrum)
+
+
+def accuracy(spectrum):
+    """Largest relative error of both methods against the adaptive reference."""
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+    from _frequency_reference import band_mean_squares as reference
+
+    base = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-4)
+    grid = {
+        "undamped": base,
+        "Schuler nu=2": base.replace(z_M=float(sj.tuning(base).z_M_nu2)),
+        "nutation at the roll peak": base.replace(H0=2.5e-3, z_M=1e-5),
+        "same, damped": base.replace(H0=2.5e-3, z_M=1e-5, damping=1e-4),
+        "light damping": base.replace(damping=1e-4, erection=1e-5),
+        "heavy damping": base.replace(damping=1.0, erection=0.05),
+        "corrected": base.replace(damping=1e-3, erection=1e-3, velocity_correction=1.0),
+        "precession damped": base.replace(
+            z_M=1.7e-4, damping=2e-2, erection=2e-3, velocity_correction=0.5
+        ),
+    }
+    worst = {"exact": 0.0, "quadrature": 0.0}
+    for d in grid.values():
+        ref = reference(d, spectrum, 4 * 3600.0)
+        for method in worst:
+            got = sj.horizon_mean_squares(d, spectrum, method=method)
+            for b in spectrum.bands:
+                worst[method] = max(worst[method], abs(float(got[b]) / ref[b] - 1))
+    print(
+        f"   max relative error vs the adaptive reference over {len(grid)} designs x "
+        f"{len(spectrum.bands)} bands: exact {worst['exact']:.1e}, quadrature "
+        f"(n = 32) {worst['quadrature']:.1e}"
+    )
+
+
 def main():
+    throughput()
+    if "--skip-optimum" in sys.argv:
+        return
     base = sj.GyroPendulum.floated_gyro_vertical(z_M=1e-4)
     objective = sj.FrequencyObjective(sj.default_ship_spectrum())
     space = sj.DesignSpace(base, {"z_M/z_26": (0.01, 100.0), "H0": (0.5, 10.0)})

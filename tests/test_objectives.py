@@ -134,8 +134,8 @@ def test_objective_gradient_matches_finite_differences(spectrum, field):
 
 def test_quadrature_converged(spectrum):
     d = gyro(z_M=1.7e-4)
-    a = band_mean_squares(d, spectrum, n=32)
-    b = band_mean_squares(d, spectrum, n=96)
+    a = band_mean_squares(d, spectrum, n=32, method="quadrature")
+    b = band_mean_squares(d, spectrum, n=96, method="quadrature")
     for k in a:
         assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-4), k
 

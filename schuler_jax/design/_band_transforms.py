@@ -213,7 +213,8 @@ def spectrum_transform(spectrum, n: int = NODES):
                 H = _merged(
                     zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb
                 )
-                Fz = (1 + alpha) * H[:P] - (1 - alpha) * H[P:]
+                al = alpha[None, :]
+                Fz = (1 + al) * H[:P] - (1 - al) * H[P:]
                 out = {k: Fz[:, i] for i, k in enumerate(names)}
             for k, (t, al) in tabulated.items():
                 Ht = t.transform(zz)
