@@ -2,6 +2,7 @@
 
 import functools
 
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -31,3 +32,17 @@ def gauss_legendre(n: int, name: str = "n") -> tuple[np.ndarray, np.ndarray]:
             f"`{name}` (Gauss-Legendre nodes) must be an integer >= 1; got {n!r}."
         )
     return _nodes(int(n))
+
+
+def log_nodes(edges, n: int):
+    """Angular frequencies w > 0 and weights (for dw) of the n-point
+    Gauss-Legendre rule in ln w on each panel between consecutive `edges`
+    (ln w): the spectra's band integrals and the objectives' band transforms.
+    """
+    x, wt = (jnp.asarray(a) for a in gauss_legendre(n))
+    a, b = edges[:-1], edges[1:]
+    half = 0.5 * (b - a)
+    u = (0.5 * (a + b))[:, None] + half[:, None] * x[None, :]
+    w = jnp.exp(u)
+    # dw = w d(ln w)
+    return w.ravel(), (half[:, None] * wt[None, :] * w).ravel()

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Scalar, ScalarLike
-from .._quadrature import gauss_legendre
+from .._quadrature import gauss_legendre, log_nodes as _log_nodes
 from .._validate import as_float, check, finite, positive
 
 # Number of Gauss-Legendre nodes per panel used to normalise band shapes that
@@ -38,18 +38,6 @@ _NORM_NODES = 64
 def _gauss_legendre(n: int):
     x, w = gauss_legendre(n)
     return jnp.asarray(x), jnp.asarray(w)
-
-
-def _log_nodes(edges: Array, n: int) -> tuple[Array, Array]:
-    """Angular frequencies w > 0 and weights (for dw) of n-point Gauss-Legendre
-    in ln w on each panel between consecutive `edges` (ln w)."""
-    x, wt = _gauss_legendre(n)
-    a, b = edges[:-1], edges[1:]
-    half = 0.5 * (b - a)
-    u = (0.5 * (a + b))[:, None] + half[:, None] * x[None, :]
-    w = jnp.exp(u)
-    # dw = w d(ln w)
-    return w.ravel(), (half[:, None] * wt[None, :] * w).ravel()
 
 
 def _amplitude(name: str, value, unit: str) -> Array:

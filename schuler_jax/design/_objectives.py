@@ -221,9 +221,7 @@ class FrequencyObjective(AbstractObjective):
         for k in names:
             w = jnp.asarray(weights.get(k, 0.0), dtype=jnp.float64)
             ws[k] = check(f"weights[{k!r}]", w, jnp.isfinite(w) & (w >= 0), ">= 0")
-        if all(
-            not isinstance(w, jax.core.Tracer) and float(w) == 0 for w in ws.values()
-        ):
+        if all(is_concrete(w) and float(w) == 0 for w in ws.values()):
             raise ValueError("`weights`: every band has weight 0; nothing to optimise.")
         # Checked only where every weight and band variance is concrete: built
         # under jit (a traced spectrum or weight), the check is skipped rather

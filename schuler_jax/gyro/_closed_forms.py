@@ -37,12 +37,12 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
+from .._complex import cdiv, csqrt
 from .._constraints import constraints_of
 from .._custom_types import BoolScalar, Scalar
 from .._validate import is_concrete
 from ..carrier import Earth, default_earth
 from ._arguments import check_arguments
-from ._complex import cdiv, csqrt
 from ._design import GyroPendulum
 
 _TWO_PI = 2 * jnp.pi

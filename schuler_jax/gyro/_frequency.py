@@ -8,12 +8,12 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
+from .._complex import cdiv
 from .._custom_types import Scalar, ScalarLike
 from .._x64 import ensure_x64
 from ..carrier import Earth
 from ._arguments import check_arguments
 from ._closed_forms import stiffness
-from ._complex import cdiv
 from ._design import GyroPendulum
 
 # --- frequency domain ------------------------------------------------------

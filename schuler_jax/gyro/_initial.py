@@ -13,11 +13,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex
 
+from .._complex import cdiv
 from .._custom_types import ScalarLike, Vector3
 from .._frames import cis
 from ..carrier import AbstractMotion, Earth, local_axes
 from ._closed_forms import stiffness
-from ._complex import cdiv
 from ._design import GyroPendulum
 
 

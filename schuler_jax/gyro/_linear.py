@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
+from .._complex import cdiv, cexpi
 from .._custom_types import Scalar, ScalarLike
 from .._frames import as_complex, cis, east_north, latlon
 from .._validate import is_concrete
@@ -36,7 +37,6 @@ from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
 from ._arguments import check_arguments
 from ._closed_forms import modes, stiffness
-from ._complex import cdiv, cexpi
 from ._design import GyroPendulum
 from ._fast_gyro import AbstractSplitField
 from ._initial import quasi_steady_state, velocity_term

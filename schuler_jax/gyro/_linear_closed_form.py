@@ -12,13 +12,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Complex, Float
 
+from .._complex import cdiv, cexpi, cscale
 from .._frames import as_complex, cis
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
 from ._arguments import check_arguments
 from ._closed_forms import acceleration_brackets, modes
-from ._complex import cdiv, cexpi, cscale
 from ._design import GyroPendulum
 from ._initial import quasi_steady_state
 from ._linear import (
