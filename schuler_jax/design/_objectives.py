@@ -101,7 +101,8 @@ def horizon_mean_squares(
         out = {}
         for k in spectrum.bands:
             q = jnp.where(stable, stationary[k], jnp.inf)
-            out[k] = q if exact.get(k) is None else jnp.where(usable, exact[k], q)
+            e = exact.get(k)
+            out[k] = q if (e is None or usable is None) else jnp.where(usable, e, q)
         return out
     out = {k: v for k, v in exact.items() if v is not None}
     if need_quad:

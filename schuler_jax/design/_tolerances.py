@@ -49,10 +49,10 @@ def sensitivity(objective, design: GyroPendulum, fields=None) -> dict[str, dict]
     fields = tuple(
         fields or ("z_M", "H0", "damping", "erection", "velocity_correction")
     )
-    for f in fields:
-        if f not in DESIGN_FIELDS:
+    for name in fields:
+        if name not in DESIGN_FIELDS:
             raise ValueError(
-                f"`fields`: {f!r} is not a design field; use {DESIGN_FIELDS}."
+                f"`fields`: {name!r} is not a design field; use {DESIGN_FIELDS}."
             )
     x0 = jnp.stack([jnp.asarray(getattr(design, f), dtype=jnp.float64) for f in fields])
 
