@@ -121,6 +121,7 @@ from .freefall import (
 from .gyro import (
     AbstractSplitField as AbstractSplitField,
     ClosedFormSolution as ClosedFormSolution,
+    ConstantStepsWithBreakpoints as ConstantStepsWithBreakpoints,
     FastGyro as FastGyro,
     GyroField as GyroField,
     GyroPendulum as GyroPendulum,
@@ -160,6 +161,7 @@ from .gyro import (
     tuning_residual as tuning_residual,
     velocity_term as velocity_term,
     vertical_initial_state as vertical_initial_state,
+    with_breakpoints as with_breakpoints,
 )
 from .plot import (
     plot_bode as plot_bode,

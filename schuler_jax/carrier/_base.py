@@ -224,10 +224,18 @@ class AbstractMotion(eqx.Module):
         with nothing to optimise."""
         return None
 
+    def breakpoints(self) -> Array:
+        """Times [s] where the acceleration of A or one of its low time
+        derivatives has a kink or a jump (the starts and ends of manoeuvre
+        ramps). The simulators step onto them, so that no solver stage
+        straddles one (a straddled kink costs a method its order). Any order,
+        duplicates allowed. Default: none (a smooth motion)."""
+        return jnp.zeros((0,))
+
     def _psi_breakpoints(self) -> Array:
         """Times [s] where a profile of the motion is not analytic (quadrature
-        interval edges for `psi`). Default: none."""
-        return jnp.zeros((0,))
+        interval edges for `psi`). Default: `breakpoints()`."""
+        return self.breakpoints()
 
     def psi(self, t: ScalarLike) -> Scalar:
         """Angle $\\psi$ from East to the transported axis $f_1$ [rad]:

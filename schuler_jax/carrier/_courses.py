@@ -45,21 +45,25 @@ def _exp_map(n0: Vector3, tangent: Vector3, radius: Scalar) -> Vector3:
 
 def _smoothstep(x):
     """Quintic smoothstep: 0 for x <= 0, 1 for x >= 1, C^2 (so manoeuvre
-    accelerations built from its derivative are C^1)."""
-    x = jnp.clip(x, 0.0, 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+    accelerations built from its derivative are C^1). The pieces are selected
+    by `where`, not `clip`: at the ends JAX's derivative of a clip or maximum
+    averages the two sides, which under jit halved the heading rate at the end
+    of a turn's ramp; `where` gives the one-sided (outer) derivative."""
+    inner = x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+    return jnp.where(x <= 0.0, 0.0, jnp.where(x >= 1.0, 1.0, inner))
 
 
 def _smoothstep_integral(x):
-    """$\\int_0^x$ smoothstep, exact for all x (slope 1 beyond x = 1)."""
-    xc = jnp.clip(x, 0.0, 1.0)
-    return xc**4 * (2.5 - 3.0 * xc + xc**2) + jnp.maximum(x - 1.0, 0.0)
+    """$\\int_0^x$ smoothstep, exact for all x (slope 1 beyond x = 1);
+    pieces by `where` (see `_smoothstep`)."""
+    inner = x**4 * (2.5 - 3.0 * x + x**2)
+    return jnp.where(x <= 0.0, 0.0, jnp.where(x >= 1.0, x - 0.5, inner))
 
 
 def _smoothstep_rate(x):
     """Derivative of the quintic smoothstep, $30x^2(1 - x)^2$ on [0, 1], else 0."""
-    xc = jnp.clip(x, 0.0, 1.0)
-    return 30.0 * xc**2 * (1.0 - xc) ** 2
+    inner = 30.0 * x**2 * (1.0 - x) ** 2
+    return jnp.where((x <= 0.0) | (x >= 1.0), 0.0, inner)
 
 
 # The fields every course shares: start point, heading, speed, speed changes.
@@ -306,7 +310,9 @@ class Course(AbstractMotion):
             return "a Course without speed changes or turns"
         return None
 
-    def _psi_breakpoints(self) -> Array:
+    def breakpoints(self) -> Array:
+        """The starts and ends of the speed changes and of the turns' ramps
+        (roll-in and roll-out) [s]."""
         return self._breakpoints()
 
     def planar(self, t: ScalarLike) -> Array:
@@ -483,7 +489,8 @@ class GreatCircleCourse(AbstractEarthFixedMotion):
             return "a GreatCircleCourse without speed changes"
         return None
 
-    def _psi_breakpoints(self) -> Array:
+    def breakpoints(self) -> Array:
+        """The starts and ends of the speed changes [s]."""
         return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])
 
 
@@ -596,5 +603,6 @@ class RhumbLine(AbstractMotion):
         chi = jnp.deg2rad(self.heading_deg)
         return jnp.sin(chi) * east + jnp.cos(chi) * north
 
-    def _psi_breakpoints(self) -> Array:
+    def breakpoints(self) -> Array:
+        """The starts and ends of the speed changes [s]."""
         return jnp.concatenate([self.sc_start, self.sc_start + self.sc_duration])

@@ -342,6 +342,10 @@ class Composite(AbstractMotion):
     def forward(self, t: ScalarLike) -> Vector3:
         return self.carrier.forward(t)
 
+    def breakpoints(self) -> Array:
+        """The carrier's (the perturbations are smooth)."""
+        return self.carrier.breakpoints()
+
     def _dlon_sinlat(self, t):
         lat_c, lon_c = latlon(self.carrier.position(t))
         _, lon_a = latlon(self.position(t))

@@ -63,6 +63,10 @@ from ._nonlinear import (
     forcing as forcing,
     simulate_nonlinear as simulate_nonlinear,
 )
+from ._stepping import (
+    ConstantStepsWithBreakpoints as ConstantStepsWithBreakpoints,
+    with_breakpoints as with_breakpoints,
+)
 from ._torques import (
     VelocityMeasurementError as VelocityMeasurementError,
 )

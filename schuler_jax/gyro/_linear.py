@@ -37,8 +37,9 @@ from ..carrier import AbstractMotion
 from ._closed_forms import modes, stiffness
 from ._complex import cdiv, cexpi
 from ._design import GyroPendulum
-from ._fast_gyro import AbstractSplitField
+from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import quasi_steady_state, velocity_term
+from ._stepping import with_breakpoints
 from ._torques import VelocityMeasurementError, linear_torque
 
 # Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
@@ -341,7 +342,7 @@ def simulate_linear(
     saveat: diffrax.SaveAt | None = None,
     d0: complex | None = None,
     d0_dot: complex | None = None,
-    solver: diffrax.AbstractSolver = diffrax.Tsit5(),
+    solver: diffrax.AbstractSolver | None = None,
     stepsize_controller: diffrax.AbstractStepSizeController = diffrax.PIDController(
         rtol=1e-10, atol=1e-14
     ),
@@ -357,10 +358,16 @@ def simulate_linear(
     point, in the non-twisting horizontal frame, with the design's damping,
     erection (saturation included) and velocity correction (physics.md 1b).
 
-    The state is $(\\Re d, \\Im d, \\Re\\dot d, \\Im\\dot d)$ (diffrax's complex
-    support is incomplete). Arguments after `t1` are diffrax's, with defaults
-    suited to (17); a fast gyro's nutation (hundreds of rad/s) sets the step
-    of any explicit solver.
+    The state is $(\\Re d, \\Im d, \\Re\\dot d, \\Im\\dot d, \\psi)$ (diffrax's
+    complex support is incomplete). Arguments after `t1` are diffrax's, with
+    defaults suited to (17). The default solver, `FastGyro(project=False)`
+    (exponential Rosenbrock 4(3)), propagates the linear part of (17), whose
+    coefficients are constant (nutation, precession, damping, erection), exactly
+    by matrix exponentials at every step, so its adaptive step is set by the
+    forcing (the motion), not by the nutation: an hour of `ship_scenario()` with
+    a 450 rad/s gyro takes a few thousand steps. Any other diffrax solver
+    (e.g. `diffrax.Tsit5()`, the former default) resolves the nutation.
+    Every step ends on the motion's `breakpoints()` (see `simulate_nonlinear`).
 
     **Arguments:**
 
@@ -369,6 +376,10 @@ def simulate_linear(
     - `motion`: the motion of the suspension point.
     - `t0`, `t1`: time span [s].
     - `saveat`: diffrax `SaveAt` (default: `t0` and `t1`).
+    - `solver`: default `FastGyro(project=False)`; `stepsize_controller`: default
+        `PIDController(rtol=1e-10, atol=1e-14)`; `dt0`: default `None` (diffrax
+        picks it) for `FastGyro`, a twentieth of the fastest natural period
+        otherwise.
     - `d0`, `d0_dot`: initial deviation [rad] and rate [rad/s] in the transported
         frame; default: `quasi_steady_state` (no free oscillation).
     - `max_steps`, `throw`: as in diffrax. With `throw=False` a failure is
@@ -444,7 +455,9 @@ def _simulate_linear(
         saveat = diffrax.SaveAt(t0=True, t1=True)
     psi0, v0, _, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
-    if dt0 is None:
+    if solver is None:
+        solver = FastGyro(project=False)
+    if dt0 is None and not isinstance(solver, FastGyro):
         dt0 = _default_dt0(md)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(_Field(design, motion, measurement_error=measurement_error)),
@@ -454,7 +467,7 @@ def _simulate_linear(
         dt0,
         y0,
         saveat=saveat,
-        stepsize_controller=stepsize_controller,
+        stepsize_controller=with_breakpoints(stepsize_controller, motion),
         adjoint=adjoint,
         max_steps=max_steps,
         throw=throw,

@@ -43,6 +43,7 @@ from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
+from ._stepping import with_breakpoints
 from ._torques import VelocityMeasurementError, torque_from
 
 
@@ -290,6 +291,11 @@ def simulate_nonlinear(
         nutation rate. Any other solver (e.g. `diffrax.Dopri8()`) integrates the
         $(e, \\dot e)$ form (`SphereField`).
     - `stepsize_controller`: default `PIDController(rtol=1e-9, atol=1e-12)`.
+        Whatever it is, every step ends on the motion's `breakpoints()` (the
+        kinks of its manoeuvre ramps): an adaptive controller is wrapped in
+        `diffrax.ClipStepSizeController(step_ts=...)`, `ConstantStepSize` is
+        replaced by `ConstantStepsWithBreakpoints` (the same grid, the kinks
+        inserted); `StepTo` and an already clipped controller are left alone.
     - `dt0`: initial step [s]; `None` lets diffrax choose (needs an adaptive
         controller).
     - `saveat`: default 501 equally spaced times. Only `ts` and `t1` saves are
@@ -377,7 +383,9 @@ def simulate_nonlinear(
         dt0,
         y0,
         saveat=saveat,
-        stepsize_controller=stepsize_controller,
+        # Every step ends on the motion's kinks (manoeuvre ramps): no stage
+        # straddles one, for constant and adaptive steps alike.
+        stepsize_controller=with_breakpoints(stepsize_controller, motion),
         adjoint=adjoint,
         max_steps=max_steps,
         throw=False,
