@@ -110,3 +110,55 @@ def test_adaptive_controller_steps_onto_breakpoints():
         assert np.min(np.abs(ts - b)) < 1e-12
     # A motion without kinks keeps the controller itself.
     assert sj.with_breakpoints(pid, sj.AtRest(45.0)) is pid
+
+
+def _tuned(omega):
+    d = sj.GyroPendulum(2.0, 4e-3, 6e-3, 0.0, 4e-3 * omega)
+    return d.replace(z_M=sj.tuning(d, sj.Earth()).z_M_nu2)
+
+
+@pytest.fixture(scope="module")
+def roll_in():
+    # The documented ship scenario over its turn's roll-in (kinks at 1800 and
+    # 1830 s), from a start 0.37 s off the whole seconds so that the kinks
+    # fall inside the 1 s grid's intervals and are inserted; 125 rad/s.
+    motion = sj.ship_scenario()
+    d = _tuned(125.0)
+    t0, t1 = 1790.37, 1840.37
+    ts = jnp.linspace(t0, t1, 51)
+    kw = dict(saveat=diffrax.SaveAt(ts=ts), max_steps=1_000_000)
+    ref = sj.simulate_nonlinear(
+        d,
+        motion,
+        t0,
+        t1,
+        solver=diffrax.Dopri8(),
+        stepsize_controller=diffrax.PIDController(rtol=1e-12, atol=1e-12),
+        **kw,
+    ).e
+
+    @jax.jit
+    def fast(h):
+        sol = sj.simulate_nonlinear(
+            d,
+            motion,
+            t0,
+            t1,
+            solver=sj.FastGyro(),
+            stepsize_controller=diffrax.ConstantStepSize(),
+            dt0=h,
+            **kw,
+        )
+        return jnp.max(jnp.linalg.norm(sol.e - ref, axis=-1))
+
+    return fast
+
+
+def test_fast_gyro_on_kinks_converges_monotonically(roll_in):
+    fast = roll_in
+    errs = [float(fast(jnp.asarray(h))) for h in (2.0, 1.0, 0.5, 0.25)]
+    assert errs[1] <= 1e-8
+    # Falls with the step, at about the method's order (4: x16 per halving;
+    # at least x4 asked, below the reference's own 1e-11 floor excepted).
+    for coarse, fine in zip(errs[:-1], errs[1:], strict=True):
+        assert fine < coarse / 4 or fine < 1e-11
