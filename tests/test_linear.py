@@ -300,9 +300,14 @@ def test_out_of_range_warns_and_max_steps_fails():
     fast = Course(lat=0.0, heading=90.0, speed=2000.0)  # |v| = 0.29 sqrt(gR)
     with pytest.warns(LinearModelWarning, match="sqrt"):
         simulate_linear(d, fast, 0.0, 1.0)
+    # The former default (Tsit5) resolves the nutation: 10 steps fall short.
+    # (The default FastGyro needs only a few at rest.)
+    tsit = diffrax.Tsit5()
     with pytest.raises(Exception, match="max_steps"):
-        simulate_linear(d, sj.AtRest(45.0), 0.0, 100.0, max_steps=10)
-    sol = simulate_linear(d, sj.AtRest(45.0), 0.0, 100.0, max_steps=10, throw=False)
+        simulate_linear(d, sj.AtRest(45.0), 0.0, 100.0, max_steps=10, solver=tsit)
+    sol = simulate_linear(
+        d, sj.AtRest(45.0), 0.0, 100.0, max_steps=10, throw=False, solver=tsit
+    )
     assert sol.result != diffrax.RESULTS.successful
     assert bool(jnp.all(jnp.isnan(sol.d)))
     with warnings.catch_warnings():
