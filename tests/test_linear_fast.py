@@ -1,6 +1,7 @@
-"""The linear model's default time-domain path: FastGyro(project=False) with
-the motion's breakpoints, whose step is set by the forcing, not the nutation,
-checked against the closed form (22) and against finite differences."""
+"""The linear model's fast time-domain path: `simulate_linear(...,
+solver=FastGyro(project=False))` with the motion's breakpoints, whose step is
+set by the forcing, not the nutation, checked against the closed form (22)
+and against finite differences."""
 
 import diffrax
 import jax
@@ -9,6 +10,9 @@ import pytest
 from _finite_differences import assert_derivative_close
 
 import schuler_jax as sj
+
+jax.config.update("jax_enable_x64", True)
+FAST = sj.FastGyro(project=False)
 
 
 def tuned_gyro(omega, m=2.0, A=4e-3, C=6e-3):
@@ -30,7 +34,7 @@ def test_default_agrees_with_closed_form_through_a_sharp_turn(aircraft):
     for omega in (30.0, 450.0):
         d = tuned_gyro(omega)
         sol = sj.simulate_linear(
-            d, aircraft, ts[0], ts[-1], saveat=diffrax.SaveAt(ts=ts)
+            d, aircraft, ts[0], ts[-1], saveat=diffrax.SaveAt(ts=ts), solver=FAST
         )
         cf = sj.linear_closed_form(d, aircraft, ts)
         scale = float(jnp.max(jnp.abs(cf.d)))
@@ -47,7 +51,9 @@ def test_default_keeps_the_torques(aircraft):
     # path agrees with the closed form's complex modes as well.
     d = tuned_gyro(125.0).replace(damping=2e-3, erection=1e-5, velocity_correction=0.5)
     ts = jnp.linspace(55.0, 85.0, 16)
-    sol = sj.simulate_linear(d, aircraft, ts[0], ts[-1], saveat=diffrax.SaveAt(ts=ts))
+    sol = sj.simulate_linear(
+        d, aircraft, ts[0], ts[-1], saveat=diffrax.SaveAt(ts=ts), solver=FAST
+    )
     cf = sj.linear_closed_form(d, aircraft, ts)
     scale = float(jnp.max(jnp.abs(cf.d)))
     assert float(jnp.max(jnp.abs(sol.d - cf.d))) < 1e-9 * scale
@@ -68,6 +74,7 @@ def test_gradient_through_the_fast_path_at_constant_steps(aircraft):
             aircraft,
             58.0,
             66.0,
+            solver=FAST,
             stepsize_controller=diffrax.ConstantStepSize(),
             dt0=0.25,
         )

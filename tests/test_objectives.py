@@ -312,6 +312,7 @@ def test_main_job_runs_and_writes_results(tmp_path):
     assert math.isfinite(res["rows"][-1]["rms_total_arcsec"])
 
 
+@pytest.mark.slow  # ~2.5 min on 2 cores: three compilations of the robust problem
 def test_main_job_default_is_the_robust_design(tmp_path):
     # The default problem on short settings: three designs, each nominal and
     # under the tolerances, and the robust optimum's tolerance budget.

@@ -96,7 +96,7 @@ def test_program_writes_netcdf_and_figure(program_run):
         (["--span", "0.5"], ["--span", "fewer than 2 samples"]),
         (["--span", "abc"], ["--span", "invalid float"]),
         (["--design", "A=-1"], ["--design", "`A`", "> 0 kg m^2"]),
-        (["--design", "C=1"], ["--design", "`C`", "in [0, 2 A]"]),
+        (["--design", "C=1"], ["--design", "`C`", "in [0, 2 A - 2 m z_M^2]"]),
         (["--design", "Q=1"], ["--design", "unknown field 'Q'"]),
         (["--design", "z_M=abc"], ["--design", "z_M must be a number [m]"]),
         (["--design", "H0=0,z_M=-1e-3"], ["--design", "not stable"]),

@@ -362,13 +362,14 @@ def simulate_linear(
 
     The state is $(\\Re d, \\Im d, \\Re\\dot d, \\Im\\dot d, \\psi)$ (diffrax's
     complex support is incomplete). Arguments after `t1` are diffrax's, with
-    defaults suited to (17). The default solver, `FastGyro(project=False)`
-    (exponential Rosenbrock 4(3)), propagates the linear part of (17), whose
-    coefficients are constant (nutation, precession, damping, erection), exactly
-    by matrix exponentials at every step, so its adaptive step is set by the
-    forcing (the motion), not by the nutation: an hour of `ship_scenario()` with
-    a 450 rad/s gyro takes a few thousand steps. Any other diffrax solver
-    (e.g. `diffrax.Tsit5()`, the former default) resolves the nutation.
+    defaults suited to (17). The default solver, `diffrax.Tsit5()`, resolves
+    the nutation. `solver=FastGyro(project=False)` (exponential Rosenbrock
+    4(3)) propagates the linear part of (17), whose coefficients are constant
+    (nutation, precession, damping, erection), exactly by matrix exponentials
+    at every step, so its adaptive step is set by the forcing (the motion), not
+    by the nutation: five minutes of an aircraft turn with a 450 rad/s gyro
+    take about 1e4 steps, where Tsit5 stops at its step limit. It is not yet
+    the default: it compiles and runs slower on short, slow-gyro problems.
     Every step ends on the motion's `breakpoints()` (see `simulate_nonlinear`).
 
     **Arguments:**
@@ -378,7 +379,7 @@ def simulate_linear(
     - `motion`: the motion of the suspension point.
     - `t0`, `t1`: time span [s].
     - `saveat`: diffrax `SaveAt` (default: `t0` and `t1`).
-    - `solver`: default `FastGyro(project=False)`; `stepsize_controller`: default
+    - `solver`: default `diffrax.Tsit5()`; `stepsize_controller`: default
         `PIDController(rtol=1e-10, atol=1e-14)`; `dt0`: default `None` (diffrax
         picks it) for `FastGyro`, a twentieth of the fastest natural period
         otherwise.
@@ -459,7 +460,7 @@ def _simulate_linear(
     psi0, v0, _, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
     if solver is None:
-        solver = FastGyro(project=False)
+        solver = diffrax.Tsit5()
     if dt0 is None and not isinstance(solver, FastGyro):
         dt0 = _default_dt0(md)
     sol = diffrax.diffeqsolve(
