@@ -18,3 +18,31 @@ def earth():
     import schuler_jax
 
     return schuler_jax.Earth()
+
+
+# The heaviest validation runs, kept out of the default run so that CI stays
+# within its 15 minutes on 2 cores; `python -m pytest -m slow` runs them.
+# Each is 30-100 s of compilation and solving on 2 cores.
+SLOW = {
+    "test_faults.py::test_sigkill_at_random_moments_then_resume_is_bit_identical",
+    "test_faults.py::test_ctrl_c_says_where_to_resume_and_resumes",
+    "test_linear_fast.py::test_default_agrees_with_closed_form_through_a_sharp_turn",
+    "test_linear_fast.py::test_gradient_through_the_fast_path_at_constant_steps",
+    "test_linear_fast.py::test_default_keeps_the_torques",
+    "test_exact_objective.py::test_batch_in_chunks_equals_vmap",
+    "test_time_objectives_torques.py::"
+    "test_zero_torques_an_unused_measurement_error_changes_nothing",
+    "test_breakpoints.py::test_fast_gyro_on_kinks_converges_monotonically",
+    "test_instruments_forms.py::"
+    "test_sphere_and_angular_momentum_forms_agree_with_all_torques",
+    "test_robust.py::test_one_and_eight_devices_give_the_same_numbers",
+    "test_robust.py::test_tolerance_budget_checked_by_direct_sampling",
+    "test_notebooks.py::test_notebook_runs[03_nonlinear_vs_linear]",
+    "test_notebooks.py::test_notebook_runs[09_voyage_replay]",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.nodeid.split("/")[-1] in SLOW:
+            item.add_marker(pytest.mark.slow)
