@@ -39,6 +39,8 @@ SLOW = {
     "test_robust.py::test_tolerance_budget_checked_by_direct_sampling",
     "test_notebooks.py::test_notebook_runs[03_nonlinear_vs_linear]",
     "test_notebooks.py::test_notebook_runs[09_voyage_replay]",
+    "test_notebooks.py::test_notebook_runs[02_linear_response_ship]",
+    "test_notebooks.py::test_notebook_runs[04_design_optimisation]",
     "test_time_objectives_torques.py::"
     "test_nonlinear_objective_with_the_torques_agrees_with_the_linear",
     "test_time_objectives_torques.py::"
