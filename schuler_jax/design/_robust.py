@@ -24,13 +24,15 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+from jax.sharding import NamedSharding, PartitionSpec as P
 
 from .._custom_types import Scalar
 from .._validate import as_scalar, check
 from .._x64 import ensure_x64
 from ..gyro import GyroPendulum
+from ._axes import _getter
 from ._base import AbstractObjective
+from ._study import _mesh
 
 # The design fields a tolerance may be declared on.
 DESIGN_FIELDS = (
@@ -159,27 +161,10 @@ class OperatingRange(AbstractDistribution):
         return 1.0
 
 
-def _step(node, part: str):
-    if isinstance(node, dict):
-        return node[part]
-    return getattr(node, part)
-
-
-def _getter(path: str):
-    parts = path.split(".")
-
-    def get(tree):
-        for p in parts:
-            tree = _step(tree, p)
-        return tree
-
-    return get
-
-
 def _check_path(tree, path: str, what: str):
     try:
         leaf = _getter(path)(tree)
-    except (AttributeError, KeyError, TypeError):
+    except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         raise ValueError(
             f"`{what}`: {path!r} does not name a field (use attribute names and "
             "dict keys joined by '.', e.g. 'spectrum.bands.roll.rms')."
@@ -354,13 +339,6 @@ def _quantile(values, weights, q):
     return jnp.sum(harrell_davis_weights(w, q) * v)
 
 
-def _mesh(devices) -> Mesh:
-    devs = jax.devices() if devices is None else list(devices)
-    if not devs:
-        raise ValueError("`devices` is empty.")
-    return Mesh(np.asarray(devs), ("samples",))
-
-
 @eqx.filter_jit
 def _values(uncertainty, objective, design, xi, devices, chunk):
     """J at each row of `xi`, the rows shared over `devices` (shard_map) and
@@ -385,8 +363,8 @@ def _values(uncertainty, objective, design, xi, devices, chunk):
     out = jax.shard_map(
         local,
         mesh=mesh,
-        in_specs=(P(), P("samples")),
-        out_specs=P("samples"),
+        in_specs=(P(), P("points")),
+        out_specs=P("points"),
         check_vma=False,
     )(dyn, rows)
     out = jax.lax.with_sharding_constraint(out, NamedSharding(mesh, P()))
