@@ -87,12 +87,8 @@ def throughput(repeats=3):
                     )
                     arg = one
                 else:
-                    chunk = min(n, 2048)
-                    fn = jax.jit(
-                        lambda d, o=obj, c=chunk, g=grad: o.batch(
-                            d, chunk=c, gradient=g
-                        )
-                    )
+                    # The default chunk of `FrequencyObjective.batch`.
+                    fn = jax.jit(lambda d, o=obj, g=grad: o.batch(d, gradient=g))
                     arg = designs
                 compiled = fn.lower(arg).compile()
                 ma = compiled.memory_analysis()

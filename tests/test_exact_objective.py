@@ -226,6 +226,29 @@ def test_exact_gradient_matches_finite_differences(spectrum, field):
     )
 
 
+@pytest.mark.parametrize(
+    "path",
+    ["roll.rms", "roll.peak_period", "vibration.period", "manoeuvre.width"],
+)
+def test_gradient_wrt_the_spectrum_matches_finite_differences(spectrum, path):
+    # The band transform's own derivative rule (`_cauchy_sums`) carries the
+    # tangents of the poles; those of a traced spectrum (its nodes and
+    # weights) take another branch of the rule, checked here.
+    band, field = path.split(".")
+    obj = sj.FrequencyObjective(spectrum, {"manoeuvre": 1.0, "roll": 3.0})
+    design = DESIGNS["precession damped"]
+
+    def with_value(x):
+        return eqx.tree_at(lambda o: getattr(o.spectrum.bands[band], field), obj, x)
+
+    f = jax.jit(lambda x: with_value(x)(design))
+    x0 = float(getattr(spectrum.bands[band], field))
+    g = jax.grad(f)(jnp.asarray(x0))
+    assert_derivative_close(float(g), f, x0, 1e-2 * x0)
+    # Reverse mode and forward mode through the rule agree.
+    np.testing.assert_allclose(jax.jacfwd(f)(jnp.asarray(x0)), g, rtol=1e-10)
+
+
 # --- batches -----------------------------------------------------------------
 
 

@@ -43,8 +43,10 @@ from .._quadrature import gauss_legendre, log_nodes as _log_nodes
 from ..carrier import LogNormalBand, TabulatedBand, WaveBand
 
 # Gauss-Legendre nodes per panel: outside a panel's region the rule's error is
-# below (2 + sqrt 5)^(-2n) = 3e-13 of the integrand's scale for n = 10.
-NODES = 10
+# below (2 + sqrt 5)^(-2n) = 1e-10 of the integrand's scale for n = 8. Measured
+# over 48 designs (the test grid and random ones, the default ship spectrum),
+# n = 8 and n = 10 both agree with n = 16 to 7e-11 relative; n = 6 gives 3e-9.
+NODES = 8
 # A panel's region reaches REGION half-widths from it (in ln z).
 REGION = 2.0
 # Log-normal bands: 8 equal panels in ln w over +-7 standard deviations (the
@@ -190,10 +192,12 @@ def spectrum_transform(spectrum, n: int = NODES):
             jnp.concatenate(v)
             for v in (ws, [a * b for a, b in zip(qs, hs, strict=True)], qs)
         )
-        # Static node ranges of each piece (contiguous, in piece order).
-        sizes = [v.shape[0] for v in ws]
-        starts = [sum(sizes[:j]) for j in range(npc)]
-        seg = [(s0, s0 + n0) for s0, n0 in zip(starts, sizes, strict=True)]
+        # The weight matrix of `_cauchy_sums`: per piece, a column of qh and
+        # one of q, each zero off the piece's nodes.
+        on = jnp.asarray(piece_of)[:, None] == jnp.arange(npc)[None, :]
+        Q = jnp.concatenate(
+            [jnp.where(on, qh[:, None], 0.0), jnp.where(on, q[:, None], 0.0)], axis=1
+        )
         ua, ub = jnp.concatenate(ua), jnp.concatenate(ub)
         pan_1h = jnp.asarray(pan_piece)[:, None] == jnp.arange(npc)[None, :]
         a = jnp.stack([jnp.exp(p.edges_ln[0]) for _, p in pieces])
@@ -209,9 +213,7 @@ def spectrum_transform(spectrum, n: int = NODES):
             zz = jnp.concatenate([z, -z])
             out = {}
             if npc:
-                H = _merged(
-                    zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb
-                )
+                H = _merged(zz, w, Q, ua, ub, pan_1h, a, b, band_pc, pieces, nb)
                 al = alpha[None, :]
                 Fz = (1 + al) * H[:P] - (1 - al) * H[P:]
                 out = {k: Fz[:, i] for i, k in enumerate(names)}
@@ -223,14 +225,73 @@ def spectrum_transform(spectrum, n: int = NODES):
     return F
 
 
-def _merged(zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb):
+@jax.custom_jvp
+def _cauchy_sums(x, y, w, Q):
+    """$S_k = \\sum_n Q_{nk}/(w_n - z)$ at $z = x + iy$ (shape (Z,)), for the
+    weight columns of `Q` (nodes, K): complex, of shape (Z, K).
+
+    One matrix product of the reciprocals against the weights (the nodes of
+    all bands and pieces at once; a piece's columns are zero off its nodes).
+    Its derivative in $z$, $\\sum_n Q_{nk}/(w_n - z)^2$, is summed in the same
+    product as the value (`_cauchy_sums_jvp`), so reverse mode keeps only
+    these (Z, K) sums for its backward pass, not the (Z, nodes) reciprocals:
+    a gradient then costs about twice its value, not five times."""
+    return _sums(x, y, w, Q, False)[0]
+
+
+def _sums(x, y, w, Q, derivative):
+    x, y = x[:, None], y[:, None]
+    dx = w[None, :] - x
+    inv = 1 / (dx * dx + y * y)
+    # 1/(w - z) = (dx + i y) / (dx^2 + y^2); its square, (dx + i y)^2 inv^2.
+    rr, ri = dx * inv, y * inv
+    parts = [rr, ri]
+    if derivative:
+        parts += [rr * rr - ri * ri, 2 * rr * ri]
+    Z = x.shape[0]
+    S = jnp.concatenate(parts, axis=0) @ Q
+    return tuple(
+        jax.lax.complex(
+            S[2 * k * Z : (2 * k + 1) * Z], S[(2 * k + 1) * Z : (2 * k + 2) * Z]
+        )
+        for k in range(len(parts) // 2)
+    )
+
+
+def _is_zero(t):
+    return isinstance(t, jax.custom_derivatives.SymbolicZero)
+
+
+def _cauchy_sums_jvp(primals, tangents):
+    x, y, w, Q = primals
+    tx, ty, tw, tQ = tangents
+    S, dS = _sums(x, y, w, Q, True)
+    tS = jnp.zeros(S.shape, dtype=S.dtype)
+    if not (_is_zero(tx) and _is_zero(ty)):
+        # dz = dx + i dy; d/dz 1/(w - z) = 1/(w - z)^2.
+        tz = jax.lax.complex(
+            jnp.zeros_like(x) if _is_zero(tx) else tx,
+            jnp.zeros_like(y) if _is_zero(ty) else ty,
+        )
+        tS = tS + dS * tz[:, None]
+    if not (_is_zero(tw) and _is_zero(tQ)):
+        # A traced spectrum's nodes and weights: plain autodiff of the sums.
+        def f(w, Q):
+            return _sums(x, y, w, Q, False)[0]
+
+        ts = tuple(
+            jnp.zeros_like(p) if _is_zero(t) else t for p, t in ((w, tw), (Q, tQ))
+        )
+        tS = tS + jax.jvp(f, (w, Q), ts)[1]
+    return S, tS
+
+
+_cauchy_sums.defjvp(_cauchy_sums_jvp, symbolic_zeros=True)
+
+
+def _merged(zz, w, Q, ua, ub, pan_1h, a, b, band_pc, pieces, nb):
     """$H_b(z)$ for all bands at all `zz` (shape (2P,)): the plain rule, plus
     the subtraction on the pieces whose region holds z."""
-    x, y = zz.real[:, None], zz.imag[:, None]
-    dx = w[None, :] - x
-    den = dx * dx + y * y
-    # 1/(w - z) = (dx + i y) / (dx^2 + y^2), z = x + i y.
-    rr, ri = dx / den, y / den
     zeta = jnp.log(zz)
     zr, zi = zeta.real[:, None], zeta.imag[:, None]
     d = REGION * (ub - ua)[None, :] / 2
@@ -241,16 +302,13 @@ def _merged(zz, w, qh, q, seg, ua, ub, pan_1h, a, b, band_pc, pieces, nb):
     # JONSWAP continuation can overflow).
     z_s = jnp.where(near, zz[:, None], jnp.sqrt(a * b)[None, :] + 0j)
     L = jnp.log((b[None, :] - z_s) / (a[None, :] - z_s))
+    # Columns: the rule's sums A_j = sum qh/(w - z), B_j = sum q/(w - z).
+    S = _cauchy_sums(zz.real, zz.imag, w, Q)
+    A, B = S[:, : len(pieces)], S[:, len(pieces) :]
     H = [jnp.zeros(zz.shape, dtype=jnp.complex128) for _ in range(nb)]
-    for j, ((s0, s1), (_, p)) in enumerate(zip(seg, pieces, strict=True)):
-        r_r, r_i = rr[:, s0:s1], ri[:, s0:s1]
-        # Weighted sums as reductions, not dots: under vmap a dot becomes one
-        # tiny batched matrix product per design, far slower on a CPU.
-        qh_j, q_j = qh[None, s0:s1], q[None, s0:s1]
-        A = jax.lax.complex(jnp.sum(r_r * qh_j, 1), jnp.sum(r_i * qh_j, 1))
-        B = jax.lax.complex(jnp.sum(r_r * q_j, 1), jnp.sum(r_i * q_j, 1))
-        sub = p.hc(z_s[:, j]) * (L[:, j] - B)
-        H[band_pc[j]] = H[band_pc[j]] + A + jnp.where(near[:, j], sub, 0.0)
+    for j, (_, p) in enumerate(pieces):
+        sub = p.hc(z_s[:, j]) * (L[:, j] - B[:, j])
+        H[band_pc[j]] = H[band_pc[j]] + A[:, j] + jnp.where(near[:, j], sub, 0.0)
     return jnp.stack(H, axis=1)
 
 

@@ -264,7 +264,7 @@ class FrequencyObjective(AbstractObjective):
         )
         return J, b
 
-    def batch(self, designs: GyroPendulum, *, chunk: int = 2048, gradient=False):
+    def batch(self, designs: GyroPendulum, *, chunk: int = 512, gradient=False):
         """$J$ [rad^2] for a batch of designs (a `GyroPendulum` whose fields
         have one leading batch axis, e.g. built under `jax.vmap`), jitted and
         evaluated `chunk` designs at a time (`jax.lax.map` with
