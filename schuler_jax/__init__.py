@@ -48,6 +48,7 @@ from .carrier import (
     SpeedChange as SpeedChange,
     TabulatedBand as TabulatedBand,
     Turn as Turn,
+    VelocityErrorSpectrum as VelocityErrorSpectrum,
     Vibration as Vibration,
     VoyageLog as VoyageLog,
     WaveBand as WaveBand,
@@ -118,6 +119,7 @@ from .design import (  # robust design (tolerances, envelope, budget)
     summary_table as summary_table,
     tolerance_budget as tolerance_budget,
     velocity_error as velocity_error,
+    velocity_error_mean_square as velocity_error_mean_square,
     write_netcdf as write_netcdf,
 )
 from .freefall import (

@@ -74,6 +74,7 @@ from ._spectrum import (
     MixedSpectrum as MixedSpectrum,
     MultiSine as MultiSine,
     TabulatedBand as TabulatedBand,
+    VelocityErrorSpectrum as VelocityErrorSpectrum,
     WaveBand as WaveBand,
     band_integral as band_integral,
     default_ship_spectrum as default_ship_spectrum,

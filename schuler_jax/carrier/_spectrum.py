@@ -331,6 +331,48 @@ class MixedSpectrum(AbstractSpectrum):
         return MixedSpectrum(bands)
 
 
+class VelocityErrorSpectrum(eqx.Module):
+    r"""The error $\delta v$ of the velocity that a corrector measures, as a
+    random process for the frequency-domain objectives (physics.md 1b: the
+    corrector's torque is computed from $v_c = s(v + \delta v)$, so the error
+    drives (17) with $-is(H_0/R)\,\delta v$; `TransferFunction.measurement`
+    is the response per unit error). The time-domain counterpart, one
+    realisation, is `VelocityMeasurementError`.
+
+    **Arguments:**
+
+    - `bias`: magnitude $|b|$ of a constant error [m/s], >= 0 (a log's or a
+        receiver's offset; only its magnitude enters a mean square).
+    - `noise`: `None`, or a `MixedSpectrum` of the error's stationary part in
+        velocity units: each band's `rms` in m/s, its PSD in (m/s)^2/(rad/s),
+        East + i North at signed W as for accelerations (e.g. a
+        `LogNormalBand` at the error's correlation period).
+
+    With `velocity_correction` $s = 0$ (no corrector) it has no effect.
+    """
+
+    bias: Scalar
+    noise: MixedSpectrum | None
+
+    def __init__(self, bias: ScalarLike = 0.0, noise: MixedSpectrum | None = None):
+        b = as_float("bias", bias)
+        if b.shape != ():
+            raise ValueError(f"`bias` must be a scalar [m/s], got shape {b.shape}.")
+        self.bias = check("bias", b, jnp.isfinite(b) & (b >= 0), ">= 0 [m/s]")
+        if noise is not None and not isinstance(noise, MixedSpectrum):
+            raise ValueError(
+                f"`noise` must be a MixedSpectrum or None, got {type(noise).__name__}."
+            )
+        self.noise = noise
+
+    def variance(self) -> Scalar:
+        """$E|\\delta v|^2 = |b|^2 + \\sum_b \\sigma_b^2$ [(m/s)^2]."""
+        v = self.bias**2
+        if self.noise is not None:
+            v = v + sum(self.noise.band_variances().values(), jnp.zeros(()))
+        return v
+
+
 def default_ship_spectrum(
     manoeuvre_rms: ScalarLike = 0.05,
     roll_rms: ScalarLike = 0.3,
@@ -498,6 +540,7 @@ __all__ = [
     "MixedSpectrum",
     "MultiSine",
     "TabulatedBand",
+    "VelocityErrorSpectrum",
     "WaveBand",
     "band_integral",
     "default_ship_spectrum",

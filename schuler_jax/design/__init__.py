@@ -30,6 +30,7 @@ from ._objectives import (
     horizon_kernel as horizon_kernel,
     horizon_mean_squares as horizon_mean_squares,
     modal_coefficients as modal_coefficients,
+    velocity_error_mean_square as velocity_error_mean_square,
 )
 from ._optimise import (
     CheckpointError as CheckpointError,

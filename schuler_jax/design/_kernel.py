@@ -66,11 +66,28 @@ from ..carrier import Earth, default_earth
 from ..gyro import GyroPendulum, complex_roots
 from ._band_transforms import spectrum_transform
 
+_FORCINGS = ("acceleration", "measurement")
 
-def _residues(design: GyroPendulum, earth: Earth, w1, w2):
+
+def _check_forcing(forcing):
+    if forcing not in _FORCINGS:
+        raise ValueError(f"`forcing` must be one of {_FORCINGS}, got {forcing!r}.")
+    return forcing
+
+
+def _residues(design: GyroPendulum, earth: Earth, w1, w2, forcing="acceleration"):
     """$(c_1, c_2)$ for the roots `w1`, `w2` (module docstring); with zero
-    imaginary parts exactly Magnus's real arithmetic."""
+    imaginary parts exactly Magnus's real arithmetic. `forcing="measurement"`:
+    the residues of the response to the corrector's velocity error,
+    $c_\nu = f/(A(\\omega_{\nu'} - \\omega_\nu))$ with the constant numerator
+    $f = -isH_0/R$ per m/s (`TransferFunction.measurement`), whose response
+    from rest has the same form $\\sum_\nu c_\nu(e^{iWt} - e^{i\\omega_\nu t})/
+    (W - \\omega_\nu)$ as the acceleration terms from the quasi-steady start."""
     R = earth.R
+    if forcing == "measurement":
+        f = -design.velocity_correction * design.H0 / R
+        fc = jax.lax.complex(jnp.zeros_like(f), f)
+        return cdiv(fc, cscale(w2 - w1, design.A)), cdiv(fc, cscale(w1 - w2, design.A))
     pend = jax.lax.complex(
         design.m * design.z_M - design.A / R, -design.erection / earth.g
     )
@@ -86,7 +103,9 @@ def _residues(design: GyroPendulum, earth: Earth, w1, w2):
     )
 
 
-def modal_coefficients(design: GyroPendulum, earth: Earth | None = None):
+def modal_coefficients(
+    design: GyroPendulum, earth: Earth | None = None, forcing: str = "acceleration"
+):
     """$(\\omega_1, \\omega_2, c_1, c_2)$ of the acceleration terms of Magnus
     (1966) eq. (24), generalised to damping, erection and velocity correction
     (physics.md 1b; module docstring of `schuler_jax.design._kernel`)
@@ -96,11 +115,12 @@ def modal_coefficients(design: GyroPendulum, earth: Earth | None = None):
     \\omega_\\nu))$ with the brackets $B_\\nu = m z_M - A/R - i\\kappa/g + (1 -
     s)H_0/(R\\omega_\\nu)$. Undamped and uncorrected, Magnus's real values bit for
     bit (zero imaginary parts), and tuning condition (25) for $\\nu$ is $c_\\nu
-    = 0$.
+    = 0$. `forcing="measurement"`: the residues of the response to the
+    corrector's velocity error instead [rad/(m/s) * rad/s] (`_residues`).
     """
     earth = default_earth(earth)
     w1, w2 = complex_roots(design, earth)
-    c1, c2 = _residues(design, earth, w1, w2)
+    c1, c2 = _residues(design, earth, w1, w2, _check_forcing(forcing))
     return w1, w2, c1, c2
 
 
@@ -109,7 +129,13 @@ def _stable(w1, w2):
     return ok & (w1.imag >= 0) & (w2.imag >= 0)
 
 
-def horizon_kernel(design: GyroPendulum, W, horizon: ScalarLike, earth=None):
+def horizon_kernel(
+    design: GyroPendulum,
+    W,
+    horizon: ScalarLike,
+    earth=None,
+    forcing: str = "acceleration",
+):
     """Exponentially weighted mean of $|a|^2$ per unit circular acceleration at
     `W` [rad/s], $\\sum_{\\nu\\mu} c_\\nu\\bar c_\\mu M_{\\nu\\mu}(W; T)$ [rad^2
     per (m/s^2)^2], with memory `horizon` $T$ [s], from the quasi-steady start
@@ -117,14 +143,16 @@ def horizon_kernel(design: GyroPendulum, W, horizon: ScalarLike, earth=None):
     velocity correction included). As $T \\to \\infty$ it tends to
     $|G_{acc}|^2 + \\sum_\\nu |c_\\nu/\\Delta_\\nu|^2$ away from undamped poles;
     as $T \\to 0$, to $2T^2|c_1 + c_2|^2$. $+\\infty$ for an unstable design.
+    `forcing="measurement"`: the same per unit velocity error of the
+    corrector [rad^2 per (m/s)^2], from rest.
     """
     with jax.numpy_dtype_promotion("standard"):  # real W against complex poles
-        return _horizon_kernel(design, W, horizon, earth)
+        return _horizon_kernel(design, W, horizon, earth, forcing)
 
 
-def _horizon_kernel(design, W, horizon, earth):
+def _horizon_kernel(design, W, horizon, earth, forcing):
     ensure_x64()
-    w1, w2, c1, c2 = modal_coefficients(design, earth)
+    w1, w2, c1, c2 = modal_coefficients(design, earth, forcing)
     stable = _stable(w1, w2)
     w1 = jnp.where(stable, w1, 1j)
     w2 = jnp.where(stable, w2, 2j)
@@ -149,22 +177,27 @@ def _horizon_kernel(design, W, horizon, earth):
 
 
 def exact_band_mean_squares(
-    design: GyroPendulum, spectrum, earth: Earth | None, horizon
+    design: GyroPendulum,
+    spectrum,
+    earth: Earth | None,
+    horizon,
+    forcing: str = "acceleration",
 ) -> tuple[dict, jax.Array]:
     """Per band, $2\\Re\\sum_\\nu \\beta_\\nu F_b(p_\\nu)$ (module docstring) for
     the bands that have a Cauchy transform (`spectrum_transform`), `+inf` for an
     unstable design; `horizon=None` is $1/T = 0$. Also returns whether the
     result is usable: False where `horizon` is None and a mode is undamped
     (the stationary variance of an undamped resonance is infinite; the caller
-    falls back to quadrature there).
+    falls back to quadrature there). `forcing="measurement"`: `spectrum` is
+    that of the corrector's velocity error (`_residues`).
 
     **Returns:** `(dict band -> mean square or None, usable)`.
     """
     with jax.numpy_dtype_promotion("standard"):  # real nodes, complex poles
-        return _exact(design, spectrum, earth, horizon)
+        return _exact(design, spectrum, earth, horizon, _check_forcing(forcing))
 
 
-def _exact(design, spectrum, earth, horizon):
+def _exact(design, spectrum, earth, horizon, forcing):
     earth = default_earth(earth)
     w1, w2 = complex_roots(design, earth)
     stable = _stable(w1, w2)
@@ -177,7 +210,7 @@ def _exact(design, spectrum, earth, horizon):
     # Safe roots where the result is not used (finite values, zero gradients).
     w1 = jnp.where(ok, w1, 1j)
     w2 = jnp.where(ok, w2, 2j)
-    c1, c2 = _residues(design, earth, w1, w2)
+    c1, c2 = _residues(design, earth, w1, w2, forcing)
     ie = 1j * eps
     # Diagonal weights |c|^2 / (2 Im w + 1/T) (the beta of the module
     # docstring is -i times this), exactly real.

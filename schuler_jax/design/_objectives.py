@@ -34,8 +34,8 @@ import jax.numpy as jnp
 from .._custom_types import Scalar, ScalarLike
 from .._validate import check, is_concrete, positive
 from .._x64 import ensure_x64
-from ..carrier import Earth, default_earth
-from ..gyro import GyroPendulum, band_acceleration_variances
+from ..carrier import Earth, VelocityErrorSpectrum, default_earth
+from ..gyro import GyroPendulum, band_acceleration_variances, transfer_function
 from ._base import AbstractObjective
 from ._design_space import DesignSpace
 from ._kernel import exact_band_mean_squares, horizon_kernel, modal_coefficients
@@ -115,6 +115,61 @@ def horizon_mean_squares(
     return {k: out[k] for k in spectrum.bands}
 
 
+VELOCITY_ERROR = "velocity error"
+
+
+def velocity_error_mean_square(
+    design: GyroPendulum,
+    velocity_error,
+    earth: Earth | None = None,
+    *,
+    horizon: ScalarLike | None = DEFAULT_HORIZON,
+) -> Scalar:
+    """Mean-square deviation [rad^2] caused by the error of the corrector's
+    measured velocity (`VelocityErrorSpectrum`: bias and noise bands),
+    physics.md 1b: (17) driven by $-is(H_0/R)\\delta v$, from rest, with the
+    objectives' exponential memory `horizon` $T$ [s] (`horizon_kernel` with
+    `forcing="measurement"`; the noise bands exactly, by their Cauchy
+    transforms). The bias gives $|b|^2K(0; T)$: with erection $\\kappa$ and
+    the pendulous stiffness $k$ it tends to the static offset
+    $|sH_0b/(R(k - i\\kappa))|^2$; a free, unerected gyro drifts. Zero for
+    $s = 0$. `horizon=None`: the stationary value ($+\\infty$ where a noise
+    band meets an undamped mode). $+\\infty$ for an unstable design.
+    """
+    ensure_x64()
+    earth = default_earth(earth)
+    w1, w2, _, _ = modal_coefficients(design, earth)
+    stable = jnp.isfinite(w1) & jnp.isfinite(w2) & (w1.imag >= 0) & (w2.imag >= 0)
+    if horizon is None:
+        G0 = transfer_function(design, jnp.zeros(()), earth).measurement
+        total = velocity_error.bias**2 * (G0.real**2 + G0.imag**2)
+    else:
+        T = jnp.asarray(horizon, dtype=jnp.float64)
+        K0 = horizon_kernel(design, jnp.zeros(()), T, earth, forcing="measurement")
+        total = velocity_error.bias**2 * K0
+    T = None if horizon is None else jnp.asarray(horizon, dtype=jnp.float64)
+    if velocity_error.noise is not None:
+        exact, usable = exact_band_mean_squares(
+            design, velocity_error.noise, earth, T, forcing="measurement"
+        )
+        for name, v in exact.items():
+            if v is None:
+                if T is None:
+                    raise ValueError(
+                        f"velocity error band {name!r} has no Cauchy transform; "
+                        "give a horizon, or a LogNormalBand, WaveBand or "
+                        "TabulatedBand."
+                    )
+                band = velocity_error.noise.bands[name]
+                W, w = pole_graded_nodes(band, jnp.stack([w1.real, w2.real]), T, 32)
+                K = horizon_kernel(design, W, T, earth, forcing="measurement")
+                v = jnp.sum(w * band.psd(W) * K)
+            elif T is None:
+                v = jnp.where(usable, v, jnp.inf)
+            total = total + v
+    return jnp.where(stable, total, jnp.inf)
+
+
 # The name before `horizon_mean_squares` (the integral of `horizon_kernel`).
 band_mean_squares = horizon_mean_squares
 
@@ -184,6 +239,12 @@ class FrequencyObjective(AbstractObjective):
     - `earth`: the Earth (default `Earth()`).
     - `method`: "exact" (default) or "quadrature" (`horizon_mean_squares`;
         static).
+    - `velocity_error`: `None` (default), or the error of the corrector's
+        measured velocity (`VelocityErrorSpectrum`), a term of its own named
+        "velocity error" (`velocity_error_mean_square`; weight 1 unless
+        `weights` names it). Only a velocity-corrected design
+        (`velocity_correction` > 0) feels it; it is what an erection exists
+        to bound on such a design.
 
     Calling it on a design returns $J$ ($+\\infty$ for an unstable design);
     `evaluate(design)` gives $J$ and the per-band mean squares, `bands(design)`
@@ -195,6 +256,7 @@ class FrequencyObjective(AbstractObjective):
     weights: dict
     horizon: jax.Array | None
     earth: Earth
+    velocity_error: VelocityErrorSpectrum | None
     n: int = eqx.field(static=True)
     method: str = eqx.field(static=True)
 
@@ -206,12 +268,30 @@ class FrequencyObjective(AbstractObjective):
         n: int = 32,
         earth: Earth | None = None,
         method: str = "exact",
+        velocity_error: VelocityErrorSpectrum | None = None,
     ):
         ensure_x64()
         self.method = _check_method(method)
+        if velocity_error is not None and not isinstance(
+            velocity_error, VelocityErrorSpectrum
+        ):
+            raise ValueError(
+                "`velocity_error` must be a VelocityErrorSpectrum or None, got "
+                f"{type(velocity_error).__name__}."
+            )
+        self.velocity_error = velocity_error
         names = list(spectrum.bands)
+        if velocity_error is not None:
+            if VELOCITY_ERROR in names:
+                raise ValueError(
+                    f"`spectrum` has a band named {VELOCITY_ERROR!r}, the name of "
+                    "the velocity error's term; rename the band."
+                )
+            names.append(VELOCITY_ERROR)
         if weights is None:
             weights = {k: 1.0 for k in names}
+        elif velocity_error is not None and VELOCITY_ERROR not in weights:
+            weights = {**weights, VELOCITY_ERROR: 1.0}
         unknown = set(weights) - set(names)
         if unknown:
             raise ValueError(
@@ -227,7 +307,15 @@ class FrequencyObjective(AbstractObjective):
         # Checked only where every weight and band variance is concrete: built
         # under jit (a traced spectrum or weight), the check is skipped rather
         # than mistaken for zero energy.
-        parts = [(w, spectrum.bands[k].variance()) for k, w in ws.items()]
+        parts = [
+            (
+                w,
+                velocity_error.variance()
+                if velocity_error is not None and k == VELOCITY_ERROR
+                else spectrum.bands[k].variance(),
+            )
+            for k, w in ws.items()
+        ]
         concrete = all(is_concrete(w, v) for w, v in parts)
         if concrete and sum(float(w) * float(v) for w, v in parts) == 0:
             raise ValueError(
@@ -241,8 +329,9 @@ class FrequencyObjective(AbstractObjective):
         self.earth = default_earth(earth)
 
     def bands(self, design: GyroPendulum) -> dict[str, Scalar]:
-        """Mean square per band [rad^2] (unweighted)."""
-        return horizon_mean_squares(
+        """Mean square per band [rad^2] (unweighted), and the velocity error's
+        term "velocity error" when the objective has one."""
+        out = horizon_mean_squares(
             design,
             self.spectrum,
             self.earth,
@@ -250,6 +339,11 @@ class FrequencyObjective(AbstractObjective):
             n=self.n,
             method=self.method,
         )
+        if self.velocity_error is not None:
+            out[VELOCITY_ERROR] = velocity_error_mean_square(
+                design, self.velocity_error, self.earth, horizon=self.horizon
+            )
+        return out
 
     def evaluate(self, design: GyroPendulum) -> tuple[Scalar, dict[str, Scalar]]:
         """`(J, bands(design))`: $J$ [rad^2] and the mean square per band."""
@@ -300,4 +394,5 @@ __all__ = [
     "horizon_mean_squares",
     "modal_coefficients",
     "pole_graded_nodes",
+    "velocity_error_mean_square",
 ]
