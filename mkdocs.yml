@@ -127,4 +127,5 @@ nav:
       - Parameter studies: notebooks/05_parameter_studies.ipynb
       - Free fall on the rotating Earth: notebooks/06_free_fall.ipynb
       - Real instruments: notebooks/07_real_instruments.ipynb
+      - Robust design: notebooks/08_robust_design.ipynb
       - Replaying a voyage log: notebooks/09_voyage_replay.ipynb
