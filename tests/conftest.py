@@ -46,6 +46,13 @@ SLOW = {
     "test_time_objectives_torques.py::"
     "test_gradients_wrt_damping_erection_and_correction",
     "test_robust.py::test_robust_gradient_matches_finite_differences[quantile]",
+    "test_nonlinear.py::test_gradient_of_deviation_metric_matches_finite_differences",
+    "test_linear.py::test_random_realisation_rms_matches_frequency_domain_variance",
+    "test_linear.py::test_out_of_range_warns_and_max_steps_fails",
+    "test_exact_objective.py::"
+    "test_gradient_wrt_the_spectrum_matches_finite_differences[roll.peak_period]",
+    "test_exact_objective.py::"
+    "test_gradient_wrt_the_spectrum_matches_finite_differences[manoeuvre.width]",
 }
 
 

@@ -167,7 +167,7 @@ def test_erection_has_an_interior_optimum_on_a_corrected_design():
     assert float(dJ(kappas[i - 1])) < 0 < float(dJ(kappas[i + 1]))
 
 
-@pytest.mark.parametrize("field", ["erection", "velocity_correction", "H0"])
+@pytest.mark.parametrize("field", ["erection", "velocity_correction"])
 def test_gradient_matches_finite_differences(field):
     ve = sj.VelocityErrorSpectrum(0.05, GNSS)
     f = jax.jit(

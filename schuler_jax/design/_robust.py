@@ -393,7 +393,11 @@ class RobustObjective(AbstractObjective):
         quantile, which a Gauss rule's few weighted points estimate poorly).
     - `n`, `seed`, `order`, `worst_levels`: as above (static).
     - `devices`: the devices the points are shared over (default all of
-        `jax.devices()`); the same numbers on 1 and on N devices.
+        `jax.devices()`); the same numbers on 1 and on N devices: bit for
+        bit for a `FrequencyObjective` (a test), to the last bit (measured:
+        11 of 64 points 1 ulp apart, 4.6e-16 relative, notebook 08) for
+        one of several terms such as `SettlingObjective`, whose sum XLA
+        may fuse differently in the sharded program.
     - `chunk`: points evaluated at once on a device (vectorised; static).
         The points are padded to a multiple of `chunk` times the number of
         devices.
@@ -485,9 +489,15 @@ class RobustObjective(AbstractObjective):
         same program, so the numbers do not depend on the number of devices).
         """
         xi = self.xi if xi is None else xi
-        return _values(
+        v = _values(
             self.uncertainty, self.objective, design, xi, self.devices, self.chunk
         )
+        if not isinstance(v, jax.core.Tracer):
+            # Called eagerly: hand back an array with the default placement.
+            # One tied to the points' mesh is a new input sharding to every
+            # jitted function it is passed to, which then compiles again.
+            v = jax.device_put(v, jax.devices()[0])
+        return v
 
     def statistics(self, design: GyroPendulum) -> dict[str, Scalar]:
         """`mean` and `quantile` of J over the drawn points, and `worst` over
