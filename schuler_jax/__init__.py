@@ -58,6 +58,8 @@ from .carrier import (
     frequency_grid as frequency_grid,
     geocentric_unit as geocentric_unit,
     great_circle as great_circle,
+    harmonic_phasors as harmonic_phasors,
+    harmonic_sum as harmonic_sum,
     local_axes as local_axes,
     read_csv as read_csv,
     read_gpx as read_gpx,

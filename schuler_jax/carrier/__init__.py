@@ -14,6 +14,8 @@ from ._base import (
     AbstractMotion as AbstractMotion,
     AtRest as AtRest,
     HorizontalKinematics as HorizontalKinematics,
+    harmonic_phasors as harmonic_phasors,
+    harmonic_sum as harmonic_sum,
     local_axes as local_axes,
 )
 from ._courses import (

@@ -232,6 +232,29 @@ class AbstractMotion(eqx.Module):
         duplicates allowed. Default: none (a smooth motion)."""
         return jnp.zeros((0,))
 
+    def harmonic_frequencies(self) -> Array:
+        """Angular frequencies $\\omega_k$ [rad/s], shape `(k,)`, of the
+        harmonic lines of A's motion that the exponential solver `FastGyro`
+        propagates exactly (each line an oscillator inside its linear part), so
+        that its step is set by the slow dynamics and not by the line (a 50 Hz
+        machinery vibration). Their contribution to the kinematics is
+        `harmonic_kinematics`. Default: none (shape `(0,)`), and the solver
+        treats the whole motion as forcing, as before."""
+        return jnp.zeros((0,))
+
+    def harmonic_kinematics(self, t: ScalarLike) -> tuple[Array, Array]:
+        """The lines' part of A's inertial velocity and acceleration at `t` [s],
+        as coefficients of $\\cos\\omega_k t$ and $\\sin\\omega_k t$: arrays
+        `V`, `A` of shape `(k, 2, 3)` [m/s, m/s^2] with
+        $v_{lines}(t) = \\sum_k V_{k0}(t)\\cos\\omega_k t + V_{k1}(t)\\sin\\omega_k t$
+        (`harmonic_sum(V, harmonic_phasors(w, t))`), $\\dot v_{lines}$ likewise.
+        The contract: the coefficients, and the rest `velocity(t) - v_lines(t)`,
+        `acceleration(t) - a_lines(t)`, vary on the carrier's time scales
+        only (the rest is what the solver's step resolves). Default: no lines.
+        """
+        del t
+        return jnp.zeros((0, 2, 3)), jnp.zeros((0, 2, 3))
+
     def _psi_breakpoints(self) -> Array:
         """Times [s] where a profile of the motion is not analytic (quadrature
         interval edges for `psi`). Default: `breakpoints()`."""
@@ -277,6 +300,22 @@ class AbstractMotion(eqx.Module):
     def from_east_north(self, z: ArrayLikeC, t: ScalarLike) -> Array:
         """East + i North complex horizontal vector -> transported frame."""
         return cis(-self.psi(t)) * jnp.asarray(z, dtype=complex)
+
+
+def harmonic_phasors(omega: Array, t: ScalarLike) -> Array:
+    """$(\\cos\\omega_k t, \\sin\\omega_k t)$ of the lines at angular
+    frequencies `omega` [rad/s] at time `t` [s], shape `(k, 2)`: the state of
+    the lines' oscillators, which `harmonic_sum` turns into kinematics."""
+    ph = omega * jnp.asarray(t, dtype=float)
+    return jnp.stack([jnp.cos(ph), jnp.sin(ph)], axis=-1)
+
+
+def harmonic_sum(coefficients: Array, u: Array) -> Vector3:
+    """$\\sum_k C_{k0} u_{k0} + C_{k1} u_{k1}$: the lines' part of a 3-vector
+    from its coefficients `(k, 2, 3)` (`AbstractMotion.harmonic_kinematics`)
+    and the oscillator state `u`, shape `(k, 2)` (`harmonic_phasors`); linear
+    in `u`."""
+    return jnp.einsum("kjc,kj->c", coefficients, u)
 
 
 def _twist_integrand(motion, s):

@@ -7,6 +7,7 @@ closed form.
 import abc
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
@@ -64,6 +65,16 @@ class AbstractPerturbation(eqx.Module):
     def is_zero(self) -> bool:
         """Whether the perturbation concretely moves nothing (all amplitudes
         zero); False where it cannot tell (traced values)."""
+
+    def harmonic_lines(self) -> tuple[Array, Array]:
+        r"""The lines of the offset that `FastGyro` propagates exactly:
+        angular frequencies $\omega_k$ [rad/s], shape `(k,)`, and coefficients
+        $P$ [m], shape `(k, 2, 3)`, in the perturbation's `frame`, with
+        $\delta_{lines}(t) = \sum_k P_{k0}\cos\omega_k t + P_{k1}\sin\omega_k t$
+        (constant coefficients). `Composite` carries them into the inertial
+        kinematics (`AbstractMotion.harmonic_kinematics`). Default: none (the
+        offset is forcing that the solver's step resolves)."""
+        return jnp.zeros((0,)), jnp.zeros((0, 2, 3))
 
 
 class AbstractRotation(AbstractPerturbation):
@@ -250,6 +261,19 @@ class Vibration(AbstractPerturbation):
         s = jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
         return jnp.sum(self.amplitude * s[:, None], axis=0)
 
+    def harmonic_lines(self) -> tuple[Array, Array]:
+        """Every line: $\\omega_k = 2\\pi f_k$ and
+        $a_k\\sin(\\omega_k t + \\phi_k) = a_k\\sin\\phi_k\\cos\\omega_k t +
+        a_k\\cos\\phi_k\\sin\\omega_k t$: the offset is all lines."""
+        P = jnp.stack(
+            [
+                self.amplitude * jnp.sin(self.phase)[:, None],
+                self.amplitude * jnp.cos(self.phase)[:, None],
+            ],
+            axis=1,
+        )
+        return 2 * jnp.pi * self.frequency, P
+
 
 class GeographicDisturbance(AbstractPerturbation):
     r"""A realised horizontal disturbance (e.g. `realise_lines(spectrum, key)`)
@@ -345,6 +369,72 @@ class Composite(AbstractMotion):
     def breakpoints(self) -> Array:
         """The carrier's (the perturbations are smooth)."""
         return self.carrier.breakpoints()
+
+    def _lined(self):
+        return [p for p in self.perturbations if p.harmonic_lines()[0].shape[0] > 0]
+
+    def harmonic_frequencies(self) -> Array:
+        """The carrier's lines, then those of the perturbations
+        (`AbstractPerturbation.harmonic_lines`; `Vibration` reports its own)."""
+        ws = [self.carrier.harmonic_frequencies()]
+        ws += [p.harmonic_lines()[0] for p in self._lined()]
+        return jnp.concatenate(ws)
+
+    def _axes(self, t):
+        """The carrier's body axes (forward, left, up) and geographic axes
+        (east, north, up) at its point, as the columns of two 3x3 matrices:
+        the maps from a perturbation's offset to A's displacement, to first
+        order in the offset (`position`'s exponential map)."""
+        c = self.carrier.position(t)
+        nc = c / jnp.linalg.norm(c)
+        fwd = self.carrier.forward(t)
+        lat, lon_in = latlon(c)
+        east, north = east_north(lon_in, lat)
+        body = jnp.stack([fwd, jnp.cross(nc, fwd), nc], axis=1)
+        return body, jnp.stack([east, north, nc], axis=1)
+
+    def harmonic_kinematics(self, t: ScalarLike) -> tuple[Array, Array]:
+        r"""The lines' velocity and acceleration coefficients (see
+        `AbstractMotion.harmonic_kinematics`). A line $\delta = P_0\cos\omega t
+        + P_1\sin\omega t$ in axes $B(t)$ (the carrier's, turning slowly)
+        moves A by $B\delta$ to first order in $|\delta|/R$, so
+        $V_0 = \dot B P_0 + \omega B P_1$, $V_1 = \dot B P_1 - \omega B P_0$,
+        $A_0 = (\ddot B - \omega^2 B) P_0 + 2\omega\dot B P_1$,
+        $A_1 = (\ddot B - \omega^2 B) P_1 - 2\omega\dot B P_0$. What the first
+        order leaves (the exponential map's curvature, a roll offset's
+        $|\delta_{roll}|/R$ times the line) stays in the rest: 1e-7 of the
+        line for a 1 m lever arm."""
+        V, A = self.carrier.harmonic_kinematics(t)
+        lined = self._lined()
+        if not lined:
+            return V, A
+        t = jnp.asarray(t, dtype=float)
+        one = jnp.ones_like(t)
+
+        def axes_rate(s):
+            return jax.jvp(self._axes, (s,), (one,))
+
+        (B, Bd), (_, Bdd) = jax.jvp(axes_rate, (t,), (one,))
+        Vs, As = [V], [A]
+        for p in lined:
+            w, P = p.harmonic_lines()
+            i = 1 if p.frame == "geographic" else 0
+            b, bd, bdd = B[i], Bd[i], Bdd[i]
+            P0, P1 = P[:, 0] @ b.T, P[:, 1] @ b.T  # B P, (k, 3)
+            D0, D1 = P[:, 0] @ bd.T, P[:, 1] @ bd.T
+            E0, E1 = P[:, 0] @ bdd.T, P[:, 1] @ bdd.T
+            w_ = w[:, None]
+            Vs.append(jnp.stack([D0 + w_ * P1, D1 - w_ * P0], axis=1))
+            As.append(
+                jnp.stack(
+                    [
+                        E0 - w_**2 * P0 + 2 * w_ * D1,
+                        E1 - w_**2 * P1 - 2 * w_ * D0,
+                    ],
+                    axis=1,
+                )
+            )
+        return jnp.concatenate(Vs), jnp.concatenate(As)
 
     def _dlon_sinlat(self, t):
         lat_c, lon_c = latlon(self.carrier.position(t))

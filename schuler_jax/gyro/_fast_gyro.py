@@ -60,6 +60,8 @@ from diffrax._term import WrapTerm
 from jax.flatten_util import ravel_pytree
 from jaxtyping import Array, Float
 
+from ..carrier import harmonic_phasors
+
 # Scaling and squaring for the small (7-11) matrices here. jax.scipy's expm
 # picks among five Pade degrees under `lax.cond`; each call site then costs
 # about a second of XLA compilation, and this solver has four. A fixed
@@ -139,16 +141,41 @@ class AbstractSplitField(eqx.Module):
     def rate(self, y, kin):
         """The right-hand side from the state `y` and packed `kinematics`."""
 
+    def harmonic_frequencies(self) -> Float[Array, " k"]:
+        """Angular frequencies $\\omega_k$ [rad/s] of the harmonic lines of the
+        forcing that `FastGyro` carries as oscillators
+        ($u_k = (\\cos\\omega_k t, \\sin\\omega_k t)$) inside its exactly
+        propagated linear part. Default: none."""
+        return jnp.zeros((0,))
+
+    def harmonic_kinematics(self, t):
+        """The time-only part with the lines taken out: the slow rest and the
+        lines' slowly varying coefficients, packed as one array, such that
+        `with_harmonics(harmonic_kinematics(t), u(t)) == kinematics(t)` at the
+        lines' phasors $u(t)$. Default (no lines): `kinematics(t)`."""
+        return self.kinematics(t)
+
+    def with_harmonics(self, hkin, u):
+        """The packed `kinematics` from `harmonic_kinematics` and the lines'
+        oscillator state `u`, shape `(k, 2)`; linear in `u`. Default (no
+        lines): `hkin`."""
+        del u
+        return hkin
+
     def __call__(self, t, y, args):
         del args
         return self.rate(y, self.kinematics(t))
 
 
-def _split_field(terms):
-    r"""`(kinematics, rate, direction)` if the term is an ODE whose vector field
-    splits as $f(t, y) = \mathrm{rate}(y, \mathrm{kinematics}(t))$ (as
-    `GyroField` does), else `None`. diffrax wraps terms in `WrapTerm` to
-    integrate backwards in time; unwrap it and keep its direction."""
+def _split_field(terms, harmonic: bool):
+    r"""`(kinematics, rate, omega, direction)` if the term is an ODE whose
+    vector field splits as $f(t, y) = \mathrm{rate}(y, \mathrm{kinematics}(t))$
+    (as `GyroField` does), else `None`. With `harmonic` and a field that reports
+    lines, `kinematics` is its `harmonic_kinematics` (the lines taken out),
+    `omega` their angular frequencies and `rate(y, kin, u)` puts them back from
+    the oscillator state `u`; otherwise `omega` is empty and `u` unused.
+    diffrax wraps terms in `WrapTerm` to integrate backwards in time; unwrap it
+    and keep its direction."""
     direction = 1
     while isinstance(terms, WrapTerm):
         direction = direction * terms.direction
@@ -158,7 +185,11 @@ def _split_field(terms):
     vf = terms.vector_field
     if not isinstance(vf, AbstractSplitField):
         return None
-    return vf.kinematics, vf.rate, direction
+    omega = vf.harmonic_frequencies() if harmonic else jnp.zeros((0,))
+    if omega.shape[0] == 0:
+        return vf.kinematics, lambda y, k, u: vf.rate(y, k), omega, direction
+    rate = lambda y, k, u: vf.rate(y, vf.with_harmonics(k, u))
+    return vf.harmonic_kinematics, rate, omega, direction
 
 
 def _project(y0, y1):
@@ -198,8 +229,9 @@ class _ExpRosenbrockInterpolation(AbstractLocalInterpolation):
         w3 = theta**3 * (16 * self.D2 - 2 * self.D3)
         w4 = theta**4 * (-48 * self.D2 + 12 * self.D3)
         z = self.z0 + phi_combination(theta * self.Z, [theta * self.G0, None, w3, w4])
-        _, unravel = ravel_pytree(self.y0)
-        y = unravel(z[:-1])
+        y_flat, unravel = ravel_pytree(self.y0)
+        # z = (y, the lines' oscillators, t): the state is the first part.
+        y = unravel(z[: y_flat.shape[0]])
         return _project(self.y0, y) if self.project else y
 
     def evaluate(self, t0, t1=None, left: bool = True):
@@ -251,6 +283,7 @@ class FastGyro(AbstractAdaptiveSolver):
     """
 
     project: bool = eqx.field(static=True, default=True)
+    harmonic: bool = eqx.field(static=True, default=True)
 
     term_structure: ClassVar = AbstractTerm
 
@@ -285,13 +318,16 @@ class FastGyro(AbstractAdaptiveSolver):
         h = t1 - t0
         ctrl = terms.contr(t0, t1)
         y_flat, unravel = ravel_pytree(y0)
-        z0 = jnp.concatenate([y_flat, jnp.reshape(jnp.asarray(t0, y_flat.dtype), (1,))])
-        one = jnp.reshape(jnp.asarray(h, y_flat.dtype), (1,))
-        eye = jnp.eye(z0.shape[0], dtype=z0.dtype)
+        n = y_flat.shape[0]
+        dtype = y_flat.dtype
+        one = jnp.reshape(jnp.asarray(h, dtype), (1,))
+        t0_ = jnp.reshape(jnp.asarray(t0, dtype), (1,))
         # Everything below is in units of one step: G = h f (the time
         # component of the autonomised system z = (y, t) is h), Z = h J.
-        split = _split_field(terms)
+        split = _split_field(terms, self.harmonic)
         if split is None:
+            z0 = jnp.concatenate([y_flat, t0_])
+            eye = jnp.eye(z0.shape[0], dtype=dtype)
 
             def G(z):
                 dy = terms.vf_prod(z[-1], unravel(z[:-1]), args, ctrl)
@@ -304,26 +340,37 @@ class FastGyro(AbstractAdaptiveSolver):
             # f(t, y) = rate(y, kin(t)): the costly part (the carrier's
             # kinematics, and its time derivative for J) depends on t only, so
             # evaluate it once, batched, at the three stage times t0 + c h.
-            kin, rate, direction = split
-            ts = t0 + jnp.array([0.0, 0.5, 1.0], dtype=z0.dtype) * h
+            kin, rate, omega, direction = split
+            sign = jnp.asarray(direction, dtype)
+            # The forcing's harmonic lines (if any) as oscillators in the
+            # state, z = (y, u, t), u = (cos w t, sin w t) per line, started
+            # on the exact phasors at t0: their linear flow u' = w (-s, c) and
+            # its (bilinear) coupling into the gyro equations are in J, so the
+            # matrix exponential propagates the lines exactly, whatever w h.
+            nl = omega.shape[0]
+            u0 = harmonic_phasors(omega, t0 * sign).reshape(-1)
+            z0 = jnp.concatenate([y_flat, u0, t0_])
+            eye = jnp.eye(z0.shape[0], dtype=dtype)
+            ts = t0 + jnp.array([0.0, 0.5, 1.0], dtype=dtype) * h
             K, Kdot = jax.vmap(
-                lambda t: jax.jvp(
-                    lambda s: kin(s * direction), (t,), (jnp.ones_like(t),)
-                )
+                lambda t: jax.jvp(lambda s: kin(s * sign), (t,), (jnp.ones_like(t),))
             )(ts)
 
-            def G_y(yf, k):
-                dy = jax.tree.map(lambda v: v * ctrl, rate(unravel(yf), k))
-                return jnp.concatenate([ravel_pytree(dy)[0], one])
+            def G_y(yf, uf, k):
+                u = uf.reshape(nl, 2)
+                dy = jax.tree.map(lambda v: v * ctrl, rate(unravel(yf), k, u))
+                du = ctrl * jnp.stack([-omega * u[:, 1], omega * u[:, 0]], -1)
+                return jnp.concatenate([ravel_pytree(dy)[0], du.reshape(-1), one])
 
-            G0, jvp = jax.linearize(G_y, y_flat, K[0])
-            n = y_flat.shape[0]
-            tangents_y = jnp.concatenate([eye[:n, :n], jnp.zeros((1, n), z0.dtype)])
+            G0, jvp = jax.linearize(G_y, y_flat, u0, K[0])
+            m = 2 * nl
+            tangents_y = eye[:, :n]
+            tangents_u = eye[:, n : n + m]
             tangents_k = jnp.concatenate(
-                [jnp.zeros((n,) + K[0].shape, z0.dtype), Kdot[0][None]]
+                [jnp.zeros((n + m,) + K[0].shape, dtype), Kdot[0][None]]
             )
-            Z = jax.vmap(jvp, out_axes=1)(tangents_y, tangents_k)
-            G_stage = [lambda U, k=K[i]: G_y(U[:-1], k) for i in (1, 2)]
+            Z = jax.vmap(jvp, out_axes=1)(tangents_y, tangents_u, tangents_k)
+            G_stage = [lambda U, k=K[i]: G_y(U[:n], U[n : n + m], k) for i in (1, 2)]
 
         def D(i, U):  # h [g(U) - g(z0)], with g(z) = f(z) - J z
             return G_stage[i](U) - G0 - Z @ (U - z0)
@@ -344,10 +391,10 @@ class FastGyro(AbstractAdaptiveSolver):
         z1 = z0 + P[:, 0] + inc[0]
         err = inc[1]
 
-        y1 = unravel(z1[:-1])
+        y1 = unravel(z1[:n])
         if self.project:
             y1 = _project(y0, y1)
-        y_error = unravel(err[:-1])
+        y_error = unravel(err[:n])
         dense_info = dict(y0=y0, z0=z0, Z=Z, G0=G0, D2=D2, D3=D3)
         return y1, y_error, dense_info, None, RESULTS.successful
 

@@ -38,7 +38,7 @@ from jaxtyping import Array, Complex, Float
 from .._custom_types import RealScalarLike, Scalar, ScalarLike, Vector3
 from .._validate import is_concrete
 from .._x64 import ensure_x64
-from ..carrier import AbstractMotion, local_axes
+from ..carrier import AbstractMotion, harmonic_phasors, harmonic_sum, local_axes
 from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
@@ -186,6 +186,39 @@ class GyroField(AbstractSplitField):
         `FastGyro` evaluates it once per stage time, batched, instead of once
         per stage."""
         return kinematics(self.motion, t, self.measurement_error)
+
+    def harmonic_frequencies(self) -> Float[Array, " k"]:
+        """The motion's harmonic lines [rad/s]
+        (`AbstractMotion.harmonic_frequencies`), which `FastGyro` propagates
+        exactly."""
+        return self.motion.harmonic_frequencies()
+
+    def harmonic_kinematics(self, t) -> Float[Array, " n"]:
+        """`kinematics(t)` with the lines' velocity and acceleration taken out
+        of $v$ and $\\dot v$ (`AbstractMotion.harmonic_kinematics`), then the
+        lines' coefficients: acceleration's, then velocity's, `(k, 2, 3)` each,
+        flattened [m/s^2, m/s]. Without lines: `kinematics(t)`."""
+        kin = self.kinematics(t)
+        omega = self.harmonic_frequencies()
+        if omega.shape[0] == 0:
+            return kin
+        V, Acc = self.motion.harmonic_kinematics(t)
+        u = harmonic_phasors(omega, t)
+        rest = kin.at[4:7].add(-harmonic_sum(Acc, u)).at[7:10].add(-harmonic_sum(V, u))
+        return jnp.concatenate([rest, Acc.reshape(-1), V.reshape(-1)])
+
+    def with_harmonics(self, hkin, u) -> Float[Array, " 13"]:
+        """The packed `kinematics` from `harmonic_kinematics` and the lines'
+        oscillators `u`, shape `(k, 2)`: $\\dot v$ and $v$ of the rest plus
+        the lines, linear in `u` (the bilinear coupling $e \\times \\dot v$
+        of eq. (8) is then in `FastGyro`'s Jacobian)."""
+        k = u.shape[0]
+        if k == 0:
+            return hkin
+        Acc = hkin[13 : 13 + 6 * k].reshape(k, 2, 3)
+        V = hkin[13 + 6 * k :].reshape(k, 2, 3)
+        kin = hkin[:13]
+        return kin.at[4:7].add(harmonic_sum(Acc, u)).at[7:10].add(harmonic_sum(V, u))
 
     def rate(self, y, kin):
         """The right-hand side from the state and the packed kinematics."""
