@@ -10,10 +10,18 @@ to suit a solver:
   600 s, 90 deg turn from 1800 s with 30 s ramps, 10 s roll of 5 deg);
 - `ship+vib`: the same with a 50 Hz, 0.1 m/s^2 vertical machinery vibration
   of the suspension point;
+- `rest+vib`: at rest at 45 deg N with the same vibration, from 0 to 60 s;
 - `aircraft`: 200 m/s, a sharp 90 deg turn in 60 s (1.5 deg/s, 5 s ramps)
   from t = 10 s;
 
 at nutation rates 30, 125 and 450 rad/s (Schuler-tuned gyros).
+
+The vibration is a harmonic line of the motion (`Vibration.harmonic_lines`),
+which `FastGyro` propagates exactly inside its linear part (issue 16); on
+scenarios with lines the bench also runs `FastGyro(harmonic=False)`, the
+former treatment (the line as forcing that the step must resolve), and prints
+for each FastGyro step the wall time Dopri8 needs for the same error
+(log-log interpolation between its tolerances) and the ratio of the two.
 
 Errors are max |e - e_ref| over the save times [rad]. Wall times are medians
 of `--repeats` compiled calls (compilation excluded). One-hour Dopri8
@@ -62,22 +70,24 @@ def scenarios(full):
     ship = sj.ship_scenario()
     vib = sj.Composite(ship.carrier, ship.perturbations + (vibration(),))
     air = sj.Course(45.0, 0.0, 0.0, 200.0, turns=(sj.Turn(10.0, 90.0, 1.5, 5.0),))
+    rest = sj.Composite(sj.AtRest(45.0), (vibration(),))
     span = (0.0, 3600.0) if full else (1790.0, 1850.0)
     return {
         "ship": (ship, span),
         "ship+vib": (vib, span),
+        "rest+vib": (rest, (0.0, 60.0)),
         "aircraft": (air, (0.0, 90.0)),
     }
 
 
 @eqx.filter_jit
-def run_fast(design, motion, t0, t1, h, ts):
+def run_fast(design, motion, t0, t1, h, ts, solver=sj.FastGyro()):
     sol = sj.simulate_nonlinear(
         design,
         motion,
         t0,
         t1,
-        solver=sj.FastGyro(),
+        solver=solver,
         stepsize_controller=dfx.ConstantStepSize(),
         dt0=h,
         saveat=dfx.SaveAt(ts=ts),
@@ -146,10 +156,24 @@ def err(e, ref):
     return float(np.max(np.linalg.norm(np.asarray(e) - ref, axis=-1)))
 
 
+def same_error_wall(rows, err_target):
+    """Dopri8's wall time [s] at `err_target`, by log-log interpolation over
+    its tolerance sweep `rows`; `(wall, exact)`, with `exact` False where
+    the target lies outside the sweep (then the nearest end: a lower bound
+    of the ratio if every Dopri8 run was less accurate)."""
+    pts = sorted((r[5], r[6]) for r in rows)
+    errs = np.log([max(p[0], 1e-16) for p in pts])
+    walls = np.log([p[1] for p in pts])
+    x = np.log(max(err_target, 1e-16))
+    if x < errs[0] or x > errs[-1] or len(pts) < 2:
+        return float(np.exp(walls[0] if x < errs[0] else walls[-1])), False
+    return float(np.exp(np.interp(x, errs, walls))), True
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rates", default="30,125,450", help="nutation rates [rad/s]")
-    p.add_argument("--scenarios", default="ship,ship+vib,aircraft")
+    p.add_argument("--scenarios", default="ship,ship+vib,rest+vib,aircraft")
     p.add_argument("--steps", default="2,1,0.5,0.25", help="FastGyro steps [s]")
     p.add_argument("--tols", default="1e-7,1e-9", help="Dopri8/Kvaerno5 tolerances")
     p.add_argument("--scipy-tols", default="1e-8", help="DOP853 tolerances")
@@ -176,11 +200,24 @@ def main():
             ref, n_ref = run_dopri8(d, motion, f64(t0), f64(t1), f64(1e-12), ts)
             ref = np.asarray(ref)
             print(f"# {name} {w:g} rad/s: reference {int(n_ref)} Dopri8 steps")
-            for h in steps:
-                (e, n), wall = timed(
-                    run_fast, a.repeats, d, motion, f64(t0), f64(t1), f64(h), ts
-                )
-                rows.append((name, w, "FastGyro", h, int(n), err(e, ref), wall))
+            lined = motion.harmonic_frequencies().shape[0] > 0
+            variants = [("FastGyro", sj.FastGyro())]
+            if lined:
+                variants.append(("FastGyro-nolines", sj.FastGyro(harmonic=False)))
+            for label, solver in variants:
+                for h in steps:
+                    (e, n), wall = timed(
+                        run_fast,
+                        a.repeats,
+                        d,
+                        motion,
+                        f64(t0),
+                        f64(t1),
+                        f64(h),
+                        ts,
+                        solver,
+                    )
+                    rows.append((name, w, label, h, int(n), err(e, ref), wall))
             for tol in tols:
                 for label, fn in (("Dopri8", run_dopri8), ("Kvaerno5", run_kvaerno5)):
                     if label == "Kvaerno5" and a.no_kvaerno:
@@ -197,10 +234,33 @@ def main():
             for r in rows:
                 if r[0] == name and r[1] == w:
                     print(
-                        f"{r[0]:9s} {r[1]:5g} {r[2]:13s} {r[3]:8.3g} "
+                        f"{r[0]:9s} {r[1]:5g} {r[2]:16s} {r[3]:8.3g} "
                         f"steps {r[4]:9d} err {r[5]:9.2e} rad wall {r[6]:9.4f} s",
                         flush=True,
                     )
+    print("# FastGyro against Dopri8 at the same error")
+    for name in names:
+        for w in rates:
+            dop = [r for r in rows if r[:3] == (name, w, "Dopri8")]
+            for r in rows:
+                if r[:3] != (name, w, "FastGyro") or not dop:
+                    continue
+                wall, exact = same_error_wall(dop, r[5])
+                bound = (
+                    ""
+                    if exact
+                    else (
+                        " (bound)"
+                        if r[5] < min(x[5] for x in dop)
+                        else " (out of range)"
+                    )
+                )
+                print(
+                    f"{name:9s} {w:5g} h {r[3]:6.3g} s err {r[5]:9.2e} "
+                    f"FastGyro {r[6]:8.4f} s Dopri8 {wall:8.4f} s "
+                    f"ratio {wall / r[6]:7.1f}{bound}",
+                    flush=True,
+                )
     plot(rows, names, rates, a.out)
 
 
@@ -213,7 +273,13 @@ def plot(rows, names, rates, out):
     fig, axes = plt.subplots(
         1, len(names), figsize=(4.2 * len(names), 3.8), squeeze=False
     )
-    markers = {"FastGyro": "o", "Dopri8": "s", "Kvaerno5": "^", "scipy DOP853": "x"}
+    markers = {
+        "FastGyro": "o",
+        "FastGyro-nolines": "v",
+        "Dopri8": "s",
+        "Kvaerno5": "^",
+        "scipy DOP853": "x",
+    }
     shades = dict(zip(rates, ("C0", "C1", "C3", "C2"), strict=False))
     for ax, name in zip(axes[0], names, strict=True):
         for method, mk in markers.items():
