@@ -53,6 +53,9 @@ SLOW = {
     "test_gradient_wrt_the_spectrum_matches_finite_differences[roll.peak_period]",
     "test_exact_objective.py::"
     "test_gradient_wrt_the_spectrum_matches_finite_differences[manoeuvre.width]",
+    "test_harmonic.py::test_gradients_through_the_lines_match_finite_differences",
+    "test_harmonic.py::test_fast_gyro_with_two_lines_converges_monotonically",
+    "test_nonlinear.py::test_tuned_body_pendulum_follows_the_vertical_exactly",
 }
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec as P
 
 from .._custom_types import Scalar
-from .._validate import as_scalar, check
+from .._validate import as_scalar, check, is_concrete
 from .._x64 import ensure_x64
 from ..gyro import GyroPendulum
 from ._axes import _getter
@@ -492,7 +492,7 @@ class RobustObjective(AbstractObjective):
         v = _values(
             self.uncertainty, self.objective, design, xi, self.devices, self.chunk
         )
-        if not isinstance(v, jax.core.Tracer):
+        if is_concrete(v):
             # Called eagerly: hand back an array with the default placement.
             # One tied to the points' mesh is a new input sharding to every
             # jitted function it is passed to, which then compiles again.
