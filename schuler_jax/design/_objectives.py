@@ -35,10 +35,20 @@ from .._custom_types import Scalar, ScalarLike
 from .._validate import check, is_concrete, positive
 from .._x64 import ensure_x64
 from ..carrier import Earth, VelocityErrorSpectrum, default_earth
-from ..gyro import GyroPendulum, band_acceleration_variances, transfer_function
+from ..gyro import (
+    GyroPendulum,
+    band_acceleration_variances,
+    complex_roots,
+    transfer_function,
+)
 from ._base import AbstractObjective
 from ._design_space import DesignSpace
-from ._kernel import exact_band_mean_squares, horizon_kernel, modal_coefficients
+from ._kernel import (
+    _stable as stable_modes,
+    exact_band_mean_squares,
+    horizon_kernel,
+    modal_coefficients,
+)
 
 # Default memory of four hours: about three Schuler periods.
 DEFAULT_HORIZON = 4 * 3600.0
@@ -94,7 +104,7 @@ def horizon_mean_squares(
     if method == "exact":
         exact, usable = exact_band_mean_squares(design, spectrum, earth, T)
     w1, w2, _, _ = modal_coefficients(design, earth)
-    stable = jnp.isfinite(w1) & jnp.isfinite(w2) & (w1.imag >= 0) & (w2.imag >= 0)
+    stable = stable_modes(w1, w2)
     need_quad = [k for k in spectrum.bands if exact.get(k) is None]
     if T is None:
         stationary = band_acceleration_variances(design, spectrum, earth, n=n)
@@ -138,16 +148,14 @@ def velocity_error_mean_square(
     """
     ensure_x64()
     earth = default_earth(earth)
-    w1, w2, _, _ = modal_coefficients(design, earth)
-    stable = jnp.isfinite(w1) & jnp.isfinite(w2) & (w1.imag >= 0) & (w2.imag >= 0)
-    if horizon is None:
+    w1, w2 = complex_roots(design, earth)
+    T = None if horizon is None else jnp.asarray(horizon, dtype=jnp.float64)
+    if T is None:
         G0 = transfer_function(design, jnp.zeros(()), earth).measurement
         total = velocity_error.bias**2 * (G0.real**2 + G0.imag**2)
     else:
-        T = jnp.asarray(horizon, dtype=jnp.float64)
         K0 = horizon_kernel(design, jnp.zeros(()), T, earth, forcing="measurement")
         total = velocity_error.bias**2 * K0
-    T = None if horizon is None else jnp.asarray(horizon, dtype=jnp.float64)
     if velocity_error.noise is not None:
         exact, usable = exact_band_mean_squares(
             design, velocity_error.noise, earth, T, forcing="measurement"
@@ -167,7 +175,7 @@ def velocity_error_mean_square(
             elif T is None:
                 v = jnp.where(usable, v, jnp.inf)
             total = total + v
-    return jnp.where(stable, total, jnp.inf)
+    return jnp.where(stable_modes(w1, w2), total, jnp.inf)
 
 
 # The name before `horizon_mean_squares` (the integral of `horizon_kernel`).
