@@ -246,15 +246,12 @@ def main():
                 if r[:3] != (name, w, "FastGyro") or not dop:
                     continue
                 wall, exact = same_error_wall(dop, r[5])
-                bound = (
-                    ""
-                    if exact
-                    else (
-                        " (bound)"
-                        if r[5] < min(x[5] for x in dop)
-                        else " (out of range)"
-                    )
-                )
+                if exact:
+                    bound = ""
+                elif r[5] < min(x[5] for x in dop):
+                    bound = " (>=: no Dopri8 run this accurate)"
+                else:
+                    bound = " (<=: Dopri8 more accurate at its loosest tol)"
                 print(
                     f"{name:9s} {w:5g} h {r[3]:6.3g} s err {r[5]:9.2e} "
                     f"FastGyro {r[6]:8.4f} s Dopri8 {wall:8.4f} s "

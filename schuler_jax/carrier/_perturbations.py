@@ -212,7 +212,10 @@ class Heave(AbstractPerturbation):
 
 class Vibration(AbstractPerturbation):
     r"""Machinery vibration of A: $\sum_k a_k \sin(2\pi f_k t + \phi_k)$ with
-    a displacement amplitude vector $a_k$ in body axes.
+    a displacement amplitude vector $a_k$ in body axes (acceleration amplitude
+    $(2\pi f_k)^2 |a_k|$). Its lines are harmonic lines of the motion
+    (`harmonic_lines`), which `FastGyro` propagates exactly: its step need
+    not resolve them.
 
     **Arguments:**
 

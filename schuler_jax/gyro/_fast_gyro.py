@@ -29,13 +29,36 @@ invariants of the exact flow, $|e| = |e_0|$ and $H \\cdot e = H_0$ (an
 orthogonal projection; it does not lower the order), so they hold to
 round-off for any step.
 
+Harmonic forcing (issue 16). A machinery vibration of the suspension point
+(50 Hz, $\\omega h \\gg 1$ at the steps above) is not slow: left in the
+remainder $g$, it is sampled at the stages like a polynomial, which at
+$h = 0.5$-$1$ s gave errors of 1e-4 rad (thousands of times the line's true
+response), depending on the step's phase. A field that reports the
+forcing's harmonic lines (`AbstractSplitField.harmonic_frequencies`, from
+`AbstractMotion.harmonic_frequencies`) has them carried as oscillators in
+the state of the step, $u_k = (\\cos\\omega_k t, \\sin\\omega_k t)$,
+$\\dot u_k = \\omega_k (-u_{k,2}, u_{k,1})$, started on the exact phasors at
+every step start; the lines' velocity and acceleration are linear in $u$
+with slowly varying coefficients (`harmonic_kinematics`). The Jacobian of
+the augmented system then holds the oscillators and their coupling into
+eq. (8) (the torque $m z_M\\, e \\times \\dot v_{lines}(u)$, bilinear in
+$e$ and $u$), so the matrix exponential propagates the lines exactly; what
+is left in $g$ is the slow rest and the second-order cross term
+$m z_M (e - e_0) \\times \\dot v_{lines}(u - u_0)$, small by
+$|e - e_0| \\sim \\Omega_E h$. The step is again set by the slow dynamics:
+at rest with a 50 Hz, 0.1 m/s^2 line, 6e-12 to 2e-11 rad against Dopri8 at
+$h = 0.5$ s over 60 s for 30-450 rad/s gyros (`bench/bench_work_precision.py`,
+`rest+vib`). The solution's state stays $(e, H)$; the oscillators live inside the
+step only.
+
 The $\\varphi$-functions are evaluated by one matrix exponential of a slightly
 augmented matrix (Al-Mohy & Higham 2011, Thm. 2.1): for an $n \\times n$
 matrix $Z$ and vectors $w_1..w_p$,
 $\\exp\\begin{pmatrix} Z & W \\\\ 0 & K_p \\end{pmatrix}$ with
 $W = [w_p, ..., w_1]$ and $K_p$ the $p \\times p$ upper shift has as its last
 column $\\sum_k \\varphi_k(Z) w_k$ on top. Here $n = 7$ (state and time), so
-each exponential costs about as much as two right-hand-side evaluations.
+each exponential costs about as much as two right-hand-side evaluations;
+each harmonic line adds two.
 """
 
 import abc
@@ -251,7 +274,9 @@ class FastGyro(AbstractAdaptiveSolver):
     nutation: the linear part of the equations, which holds the nutation
     ($\\omega_1 \\approx H_0/A$, 30-500 rad/s for real gyros) and the
     precession, is integrated exactly by matrix exponentials of the Jacobian
-    at the start of each step. Works with `diffrax.ConstantStepSize` and with
+    at the start of each step. Nor by the motion's harmonic lines (a
+    `Vibration`): with `harmonic`, each line the field reports is an
+    oscillator inside that linear part (see the module docstring). Works with `diffrax.ConstantStepSize` and with
     `diffrax.PIDController`, `SaveAt(ts=...)` (through its own continuous
     output), every diffrax adjoint, and progress meters.
 
@@ -261,6 +286,11 @@ class FastGyro(AbstractAdaptiveSolver):
         e_0$ after every step (default `True`). The state must then be the
         pair `(e, H)` of 3-vectors. With `False` the solver is a plain
         `exprb43` for any ODE $y' = f(t, y)$.
+    - `harmonic`: propagate the harmonic lines that an `AbstractSplitField`
+        reports (`harmonic_frequencies`; `GyroField` and the linear model's
+        field pass on the motion's) exactly, as oscillators in the linear
+        part (default `True`). Without lines, or with `False`, the former
+        path: the whole motion is forcing that the step must resolve.
 
     ??? cite "References"
 
@@ -405,6 +435,7 @@ class FastGyro(AbstractAdaptiveSolver):
 FastGyro.__init__.__doc__ = """**Arguments:**
 
 - `project`: project onto the invariants of the `(e, H)` state after each step.
+- `harmonic`: propagate the field's harmonic lines exactly (as oscillators).
 """
 
 __all__ = ["FastGyro", "phi_combination", "phi1_columns"]

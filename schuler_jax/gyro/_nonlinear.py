@@ -322,7 +322,9 @@ def simulate_nonlinear(
     - `t0`, `t1`: start and end time [s].
     - `solver`: a diffrax solver. Default `FastGyro()`, which integrates the
         $(e, H)$ form (`GyroField`) with a step that does not depend on the
-        nutation rate. Any other solver (e.g. `diffrax.Dopri8()`) integrates the
+        nutation rate, nor on the frequency of the motion's harmonic lines
+        (`AbstractMotion.harmonic_frequencies`, e.g. a `Vibration` in a
+        `Composite`), which it propagates exactly. Any other solver (e.g. `diffrax.Dopri8()`) integrates the
         $(e, \\dot e)$ form (`SphereField`).
     - `stepsize_controller`: default `PIDController(rtol=1e-9, atol=1e-12)`.
         Whatever it is, every step ends on the motion's `breakpoints()` (the
