@@ -284,3 +284,40 @@ def test_without_lines_nothing_changes():
         run(sj.FastGyro()), run(sj.FastGyro(harmonic=False)), strict=True
     ):
         np.testing.assert_array_equal(new, old)
+
+
+def test_linear_model_propagates_the_lines_exactly():
+    # (17) with FastGyro(project=False): the lines' horizontal acceleration
+    # (here of the oblique line) is carried by oscillators as in (8); against
+    # a tight Dopri8 solve of (17), the same 0.5 s step that misses by 1.7e-6
+    # rad without them is within 1e-9 (3e-11) of the 1.6e-8 rad response.
+    d, m = _gyro(125.0), _two_lines()
+    kw = dict(saveat=dfx.SaveAt(ts=SAVES), max_steps=1_000_000)
+    ref = sj.simulate_linear(
+        d,
+        m,
+        0.0,
+        T1,
+        solver=dfx.Dopri8(),
+        stepsize_controller=dfx.PIDController(rtol=1e-12, atol=1e-14),
+        **kw,
+    ).d
+
+    @eqx.filter_jit
+    def err(h, solver):
+        sol = sj.simulate_linear(
+            d,
+            m,
+            0.0,
+            T1,
+            solver=solver,
+            stepsize_controller=dfx.ConstantStepSize(),
+            dt0=h,
+            **kw,
+        )
+        return jnp.max(jnp.abs(sol.d - ref))
+
+    errs = [float(err(jnp.asarray(h), sj.FastGyro(project=False))) for h in (1.0, 0.5)]
+    assert errs[1] < errs[0] and errs[1] <= 1e-9, errs
+    old = float(err(jnp.asarray(0.5), sj.FastGyro(project=False, harmonic=False)))
+    assert old > 1e-7

@@ -34,7 +34,7 @@ from .._custom_types import Scalar, ScalarLike
 from .._frames import as_complex, cis, east_north, latlon
 from .._validate import is_concrete
 from .._x64 import ensure_x64
-from ..carrier import AbstractMotion
+from ..carrier import AbstractMotion, harmonic_phasors
 from ._arguments import check_arguments
 from ._closed_forms import modes, stiffness
 from ._design import GyroPendulum
@@ -272,6 +272,53 @@ class _Field(AbstractSplitField):
                 dv = cis(-psi) * dv
             parts += [dv.real, dv.imag]
         return jnp.stack(parts)
+
+    def harmonic_frequencies(self) -> Float[Array, " k"]:
+        """The motion's harmonic lines [rad/s], which `FastGyro` propagates
+        exactly; none with `switches` (the comparison's radial terms would
+        hold the lines' vertical part too: there they stay forcing)."""
+        if self.switches is not None:
+            return jnp.zeros((0,))
+        return self.motion.harmonic_frequencies()
+
+    def harmonic_kinematics(self, t) -> Float[Array, " n"]:
+        """`kinematics(t)` with the lines' horizontal $v$, $\\dot v$ taken out,
+        then the lines' coefficients of $\\cos\\omega_k t$, $\\sin\\omega_k t$
+        (`AbstractMotion.harmonic_kinematics`) in the same horizontal axes: Re
+        and Im of $\\dot v$'s, then of $v$'s, `(k, 2)` each, flattened."""
+        kin = self.kinematics(t)
+        omega = self.harmonic_frequencies()
+        if omega.shape[0] == 0:
+            return kin
+        V, Acc = self.motion.harmonic_kinematics(t)
+        lat, lon = latlon(self.motion.position(t))
+        east, north = east_north(lon, lat)
+        parts = [Acc @ east, Acc @ north, V @ east, V @ north]
+        if _has_own_horizontal(self.motion):
+            # Its kinematics are in the transported frame: turn by -psi.
+            psi = self.motion.horizontal(t).psi
+            c, s = jnp.cos(psi), jnp.sin(psi)
+            ae, an, ve, vn = parts
+            parts = [c * ae + s * an, c * an - s * ae, c * ve + s * vn, c * vn - s * ve]
+        u = harmonic_phasors(omega, t)
+        rest = kin.at[:4].add(
+            -jnp.stack([jnp.sum(x * u) for x in parts[2:] + parts[:2]])
+        )
+        return jnp.concatenate([rest] + [x.reshape(-1) for x in parts])
+
+    def with_harmonics(self, hkin, u) -> Float[Array, " n"]:
+        """The packed `kinematics` from `harmonic_kinematics` and the lines'
+        oscillators `u`, shape `(k, 2)`: the lines' $v$ and $\\dot v$ added
+        back, linear in `u`."""
+        k = u.shape[0]
+        if k == 0:
+            return hkin
+        n = hkin.shape[0] - 8 * k
+        ae, an, ve, vn = (
+            hkin[n + 2 * k * i : n + 2 * k * (i + 1)].reshape(k, 2) for i in range(4)
+        )
+        lines = jnp.stack([jnp.sum(x * u) for x in (ve, vn, ae, an)])
+        return hkin[:n].at[:4].add(lines)
 
     def rate(self, y, kin):
         d = self.design
