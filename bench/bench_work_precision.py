@@ -296,7 +296,12 @@ def plot(rows, names, rates, out):
         ax.set_xlabel("wall time [s] (median, compiled)")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("max |e - e_ref| [rad]")
-    axes[0][-1].legend(fontsize=6, loc="best")
+    # One legend for every method on any panel (not all run on every one).
+    seen = {}
+    for ax in axes[0]:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, handle)
+    axes[0][-1].legend(seen.values(), seen.keys(), fontsize=6, loc="best")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     print(f"saved {out}")
