@@ -160,10 +160,12 @@ def test_user_motion_lines_reassemble_its_kinematics():
         assert float(jnp.max(jnp.abs(dk))) < 1e-12
 
 
-def test_composite_carries_the_vibration_lines():
-    # `Composite` maps a `Vibration`'s lines through the carrier's turning
-    # axes; what it leaves in the rest is the kinematics without the
-    # vibration, to 1e-7 of the line (the first order in offset / R).
+def test_composite_carries_the_vibration_and_heave_lines():
+    # `Composite` maps the lines of a `Vibration` and a `Heave` through the
+    # carrier's turning axes; what it leaves in the rest is the kinematics
+    # without them, to the first order in offset / R: 2e-7 m/s^2 of a 1 m/s^2
+    # heave line (the heave lengthens the roll's arc by h/R; slow, and 1e-13
+    # without the roll) and 4e-9 m/s^2 of the 0.1 m/s^2 vibration lines.
     ship = sj.ship_scenario()
     amp = 0.1 / (2 * np.pi * jnp.array([50.0, 37.3])) ** 2
     vib = sj.Vibration(
@@ -171,9 +173,12 @@ def test_composite_carries_the_vibration_lines():
         jnp.array([50.0, 37.3]),
         jnp.array([0.3, 1.1]),
     )
-    m = sj.Composite(ship.carrier, ship.perturbations + (vib,))
+    heave = sj.Heave(1.5, 8.0, 0.4)
+    m = sj.Composite(ship.carrier, ship.perturbations + (vib, heave))
     np.testing.assert_allclose(
-        m.harmonic_frequencies(), 2 * np.pi * np.array([50.0, 37.3]), rtol=1e-15
+        m.harmonic_frequencies(),
+        2 * np.pi * np.array([50.0, 37.3, 1 / 8.0]),
+        rtol=1e-15,
     )
     for motion in (ship, sj.AtRest(45.0), ship.carrier):
         assert motion.harmonic_frequencies().shape == (0,)
@@ -188,12 +193,12 @@ def test_composite_carries_the_vibration_lines():
             jnp.linalg.norm(sj.harmonic_sum(A, u)),
         )
 
-    # At rest before the manoeuvres, and in the turn's roll-in (1800-1830 s).
-    for t in (0.0123, 1815.37):
+    # Before the manoeuvres, and in the turn's roll-in (1800-1830 s).
+    for t in (0.0123, 1.9, 1815.37):
         dv, da, line = rest(jnp.asarray(t))
         assert float(line) > 0.01
-        assert float(jnp.max(jnp.abs(dv))) < 1e-10
-        assert float(jnp.max(jnp.abs(da))) < 1e-7 * 0.1
+        assert float(jnp.max(jnp.abs(dv))) < 1e-7
+        assert float(jnp.max(jnp.abs(da))) < 5e-7
 
 
 def test_fast_gyro_with_two_lines_converges_monotonically():

@@ -181,6 +181,8 @@ class Pitch(AbstractRotation):
 class Heave(AbstractPerturbation):
     r"""Vertical oscillation of A: $h(t) = \sum_k h_k\sin(2\pi t/T_k + \phi_k)$
     along the radial (|R| varies, so the model sees $\dot v \cdot n \ne 0$).
+    Its sines are harmonic lines of the motion (`harmonic_lines`), which
+    `FastGyro` propagates exactly.
 
     **Arguments:** `amplitude` [m] >= 0, `period` [s] > 0, `phase` [rad]
     (scalars or equal-length arrays).
@@ -208,6 +210,21 @@ class Heave(AbstractPerturbation):
     def offset(self, t):
         h = _sines(self.amplitude, self.period, self.phase, t)
         return jnp.stack([0.0 * h, 0.0 * h, h])
+
+    def harmonic_lines(self) -> tuple[Array, Array]:
+        """Every sine: $\\omega_k = 2\\pi/T_k$, along up, $h_k\\sin\\phi_k$ and
+        $h_k\\cos\\phi_k$ the coefficients of $\\cos\\omega_k t$,
+        $\\sin\\omega_k t$: the offset is all lines (the change of gravity
+        with the radius, $2 h g/R$, stays in the rest)."""
+        up = jnp.array([0.0, 0.0, 1.0])
+        P = jnp.stack(
+            [
+                (self.amplitude * jnp.sin(self.phase))[:, None] * up[None, :],
+                (self.amplitude * jnp.cos(self.phase))[:, None] * up[None, :],
+            ],
+            axis=1,
+        )
+        return 2 * jnp.pi / self.period, P
 
 
 class Vibration(AbstractPerturbation):
