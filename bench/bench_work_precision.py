@@ -246,15 +246,12 @@ def main():
                 if r[:3] != (name, w, "FastGyro") or not dop:
                     continue
                 wall, exact = same_error_wall(dop, r[5])
-                bound = (
-                    ""
-                    if exact
-                    else (
-                        " (bound)"
-                        if r[5] < min(x[5] for x in dop)
-                        else " (out of range)"
-                    )
-                )
+                if exact:
+                    bound = ""
+                elif r[5] < min(x[5] for x in dop):
+                    bound = " (>=: no Dopri8 run this accurate)"
+                else:
+                    bound = " (<=: Dopri8 more accurate at its loosest tol)"
                 print(
                     f"{name:9s} {w:5g} h {r[3]:6.3g} s err {r[5]:9.2e} "
                     f"FastGyro {r[6]:8.4f} s Dopri8 {wall:8.4f} s "
@@ -299,7 +296,12 @@ def plot(rows, names, rates, out):
         ax.set_xlabel("wall time [s] (median, compiled)")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("max |e - e_ref| [rad]")
-    axes[0][-1].legend(fontsize=6, loc="best")
+    # One legend for every method on any panel (not all run on every one).
+    seen = {}
+    for ax in axes[0]:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, handle)
+    axes[0][-1].legend(seen.values(), seen.keys(), fontsize=6, loc="best")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     print(f"saved {out}")
