@@ -72,30 +72,52 @@ def default_panels(design, motion, ts, earth=None, resolution=math.pi / 2) -> in
     return max(4, int(math.ceil(dt * w / resolution)))
 
 
-def _psi_at_nodes(motion, t0, lo, hi, nodes):
-    """$\\psi$ at the quadrature nodes, $\\psi(t_0) - \\int_{t_0}^{t} w_z$: panel
-    integrals of $w_z$ by Gauss-Legendre, accumulated, plus a nested rule from
-    each panel's start to each node (twist varies on the motion's time scale,
-    far slower than the panels)."""
-    x, w = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
-    twist = jax.vmap(motion.twist)
-    lo_f, hi_f = lo.reshape(-1), hi.reshape(-1)
-    half = (hi_f - lo_f) / 2
-    mid = (hi_f + lo_f) / 2
-    per_panel = half * jnp.sum(
-        w[None, :]
-        * twist((mid[:, None] + half[:, None] * x[None, :]).reshape(-1)).reshape(-1, 8),
-        axis=1,
-    )
-    start = jnp.concatenate([jnp.zeros((1,)), jnp.cumsum(per_panel)[:-1]])
-    tn = nodes.reshape(-1, 8)
-    # Nested rule on [lo, t_node] for each of the 8 nodes of each panel.
-    h2 = (tn - lo_f[:, None]) / 2
-    sub = (lo_f[:, None] + h2)[..., None] + h2[..., None] * x[None, None, :]
-    part = h2 * jnp.sum(
-        w[None, None, :] * twist(sub.reshape(-1)).reshape(sub.shape), axis=-1
-    )
-    return motion.psi(t0) - (start[:, None] + part)
+# Panels per block of the quadrature's scan: the kinematics of one block
+# (8 nodes per panel) are the only node arrays held
+# at a time, so memory stays bounded for an hour of a 450 rad/s gyro
+# (about 8e6 nodes), where evaluating all nodes at once needed over 24 GB.
+_BLOCK_PANELS = 2048
+
+
+def _blocks(panels: int) -> tuple[int, int]:
+    """`(blocks, per_block)` for `panels` panels per save interval: one block
+    up to `_BLOCK_PANELS`, else the fewest equal blocks of at most that many
+    (the panel count is rounded up to a multiple of the block count)."""
+    nb = max(1, -(-panels // _BLOCK_PANELS))
+    return nb, -(-panels // nb)
+
+
+def _integration_matrix(x: np.ndarray) -> np.ndarray:
+    """$S_{ij} = \\int_{-1}^{x_i} L_j(\\xi)\\,d\\xi$ for the Lagrange basis $L_j$ on
+    the nodes `x`: $\\int_{-1}^{x_i} p = \\sum_j S_{ij} p(x_j)$, exact for
+    polynomials of degree below `len(x)` (the integral of the interpolant)."""
+    n = len(x)
+    eye = np.eye(n)
+    S = np.empty((n, n))
+    for j in range(n):
+        coeffs = np.polynomial.polynomial.polyfit(x, eye[j], n - 1)
+        anti = np.polynomial.polynomial.polyint(coeffs, lbnd=-1.0)
+        S[:, j] = np.polynomial.polynomial.polyval(x, anti)
+    return S
+
+
+_GL_S = _integration_matrix(_GL_X)
+
+
+def _psi_at_nodes(psi_start, lo, hi, twist):
+    """$\\psi$ at the quadrature nodes of consecutive panels `[lo, hi]`,
+    $\\psi = \\psi_{start} - \\int_{lo_0}^{t} w_z$, from the twist $w_z$ at the
+    same nodes, `twist` `(panels, 8)`: each panel's integral by its
+    Gauss-Legendre rule, accumulated, plus the integral of the degree-7
+    interpolant from the panel's start to each node (`_GL_S`). The twist varies
+    on the motion's time scale, far slower than the panels, so both are exact
+    to round-off. Returns the nodes' $\\psi$ and $\\psi$ at the last panel's end."""
+    half = ((hi - lo) / 2)[:, None]
+    per_panel = half[:, 0] * (twist @ jnp.asarray(_GL_W))
+    cum = jnp.cumsum(per_panel)
+    start = jnp.concatenate([jnp.zeros((1,)), cum[:-1]])
+    part = half * (twist @ jnp.asarray(_GL_S).T)
+    return psi_start - (start[:, None] + part), psi_start - cum[-1]
 
 
 def linear_closed_form(
@@ -138,6 +160,10 @@ def linear_closed_form(
         for a quarter period of the fastest mode per panel (`default_panels`),
         which needs concrete (not traced) design and times; pass it under
         `jit`/`vmap`. Also resolve the motion's own time scales (e.g. roll).
+        The panels are evaluated in blocks of at most 2048 (a scan), so memory
+        stays bounded for long spans; above 2048 the count is rounded up to a
+        multiple of the block count. One hour of `ship_scenario()` takes 36 s
+        at 30 rad/s and 6.5 min at 450 rad/s (8e6 nodes) on 2 cores.
     - `measurement_error`: the corrector's velocity measurement error
         (`VelocityMeasurementError`), or `None`.
     - `allow_unstable`: evaluate an unstable design's solution anyway.
@@ -180,13 +206,14 @@ def _warn_if_saturated(design, motion, cf: ClosedFormSolution) -> None:
         )
 
 
-def _cumulative(wts, g, tau, w, T):
+def _cumulative(per, w, T):
     """$e^{i\\omega T_j}\\int_0^{T_j} g(\\tau) e^{-i\\omega\\tau}d\\tau$ at the save
     times, as $(\\cos\\Re\\omega T_j + i\\sin\\Re\\omega T_j)\\,D_j$ with
     $D_j = \\int_0^{T_j} g\\,e^{-i\\Re\\omega\\tau}e^{-\\Im\\omega(T_j - \\tau)}d\\tau$: the
     phase relative to $t_0$ as in the undamped form, the decay relative to the
     save time, so nothing overflows. Returns $D_j$ (the caller applies the
-    phase, as (22) does).
+    phase, as (22) does) from `per`, the save intervals' own integrals
+    $p_j = \\int_{T_{j-1}}^{T_j} g\\,e^{-i\\Re\\omega\\tau}e^{-\\Im\\omega(T_j - \\tau)}d\\tau$.
 
     $D_j = e^{-\\Im\\omega\\,\\Delta_j}D_{j-1} + p_j$ is a recursion; for a real
     $\\omega$ it is the cumulative sum of the undamped formula, whose values are
@@ -194,10 +221,6 @@ def _cumulative(wts, g, tau, w, T):
     while derivatives always come from the recursion (a straight-through
     combination: exact at zero damping too).
     """
-    Tn = T[1:]
-    # Panel sums with the decay from each node to the end of its interval.
-    decay = jnp.exp(-w.imag * (Tn[:, None, None] - tau))
-    per = jnp.sum(as_complex(wts) * g * cscale(cis(-w.real * tau), decay), axis=(1, 2))
     legacy = jnp.concatenate([jnp.zeros((1,), per.dtype), jnp.cumsum(per)])
     step = jnp.exp(-w.imag * jnp.diff(T))
 
@@ -230,59 +253,87 @@ def _linear_closed_form(
     d0 = qd0 if d0 is None else jnp.asarray(d0, dtype=jnp.complex128)
     d0_dot = qd0_dot if d0_dot is None else jnp.asarray(d0_dot, dtype=jnp.complex128)
 
-    # Nodes: (intervals, panels, 8).
-    a, b = ts[:-1], ts[1:]
-    frac = jnp.arange(panels + 1, dtype=jnp.float64) / panels
-    edges = a[:, None] + (b - a)[:, None] * frac[None, :]
-    lo, hi = edges[:, :-1], edges[:, 1:]
-    half = (hi - lo) / 2
-    nodes = (lo + hi)[..., None] / 2 + half[..., None] * jnp.asarray(_GL_X)[
-        None, None, :
-    ]
-    wts = half[..., None] * jnp.asarray(_GL_W)[None, None, :]
-    flat = nodes.reshape(-1)
     own = _has_own_horizontal(motion)
-    if own:
-        hks = jax.vmap(motion.horizontal)(flat)
-        v, vdot = hks.v.reshape(nodes.shape), hks.vdot.reshape(nodes.shape)
-    else:
-        v_en, a_en, _ = jax.vmap(lambda t: _east_north_kinematics(motion, t))(flat)
-        rot = cis(-_psi_at_nodes(motion, t0, lo, hi, nodes).reshape(-1))
-        vdot = (rot * a_en).reshape(nodes.shape)
-        v = (rot * v_en).reshape(nodes.shape)
     pend = design.m * design.z_M - design.A / R
     q = (1 - sv) * H0
-    # (m z_M - A/R - i kappa/g) vdot + i (1 - s)(H0/R) v; the erection's part
-    # is added separately, so that without it f is the undamped one exactly.
-    f = as_complex(pend) * vdot + 1j * as_complex(q / R) * v
-    f_erect = -1j * as_complex(design.erection / g) * vdot
-    if measurement_error is not None:
-        dv_en = jax.vmap(measurement_error.east_north)(flat)
-        if own:
-            dv = (cis(-hks.psi) * dv_en).reshape(nodes.shape)
-        else:
-            dv = (rot * dv_en).reshape(nodes.shape)
-        f_meas = -1j * as_complex(sv * H0 / R) * dv
-    else:
-        f_meas = jnp.zeros_like(f)
-    tau = nodes - t0
-    T = ts - t0
     Af = design.A
+    ws = (w1, w2)
+    nb, per_block = _blocks(panels)
+    panels = nb * per_block
+    x_gl, w_gl = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
 
-    def cumulative(g_, w):
-        return _cumulative(wts, g_, tau, w, T)
+    def block(psi_start, a_, b_, k):
+        """One block of `per_block` panels of the save interval [a_, b_]: the
+        forcings at its nodes and their integrals against each mode's
+        $e^{-i\\Re\\omega(\\tau - t_0)}e^{-\\Im\\omega(b_ - \\tau)}$."""
+        frac = (k * per_block + jnp.arange(per_block + 1)).astype(jnp.float64) / panels
+        edges = a_ + (b_ - a_) * frac
+        lo, hi = edges[:-1], edges[1:]
+        half = (hi - lo) / 2
+        nodes = (lo + hi)[:, None] / 2 + half[:, None] * x_gl[None, :]
+        wts = half[:, None] * w_gl[None, :]
+        flat = nodes.reshape(-1)
+        if own:
+            hks = jax.vmap(motion.horizontal)(flat)
+            v, vdot = hks.v.reshape(nodes.shape), hks.vdot.reshape(nodes.shape)
+            rot = cis(-hks.psi).reshape(nodes.shape)
+            psi_end = psi_start
+        else:
+            v_en, a_en, wz = jax.vmap(lambda t: _east_north_kinematics(motion, t))(flat)
+            psi, psi_end = _psi_at_nodes(psi_start, lo, hi, wz.reshape(nodes.shape))
+            rot = cis(-psi)
+            vdot = rot * a_en.reshape(nodes.shape)
+            v = rot * v_en.reshape(nodes.shape)
+        # (m z_M - A/R - i kappa/g) vdot + i (1 - s)(H0/R) v; the erection's
+        # part is added separately, so that without it f is the undamped one
+        # exactly.
+        f = as_complex(pend) * vdot + 1j * as_complex(q / R) * v
+        f_erect = -1j * as_complex(design.erection / g) * vdot
+        if measurement_error is not None:
+            dv_en = jax.vmap(measurement_error.east_north)(flat).reshape(nodes.shape)
+            f_meas = -1j * as_complex(sv * H0 / R) * (rot * dv_en)
+        else:
+            f_meas = jnp.zeros_like(f)
+        f_all = f + f_erect + f_meas
+        tau = nodes - t0
+        sums = []
+        for w in ws:
+            kern = as_complex(wts) * cscale(
+                cis(-w.real * tau), jnp.exp(-w.imag * (b_ - nodes))
+            )
+            sums += [jnp.sum(kern * g_) for g_ in (f_all, vdot, f_meas)]
+        return psi_end, jnp.stack(sums)
+
+    def interval(psi_start, ab):
+        a_, b_ = ab
+
+        def body(psi, k):
+            return block(psi, a_, b_, k)
+
+        if nb == 1:
+            return block(psi_start, a_, b_, 0)
+        psi_end, sums = jax.lax.scan(body, psi_start, jnp.arange(nb))
+        return psi_end, jnp.sum(sums, axis=0)
+
+    # psi is carried through the panels from the nodes' own twist: the
+    # motion's `psi` would do at the save times too, but a `Composite`'s is
+    # first order in its offsets (1e-11 rad for a 10 m, 10 s roll).
+    psi0 = jnp.zeros(()) if own else motion.psi(t0)
+    _, per = jax.lax.scan(interval, psi0, (ts[:-1], ts[1:]))
+    T = ts - t0
+    (I1, V1, M1), (I2, V2, M2) = (
+        tuple(_cumulative(per[:, 3 * i + j], w, T) for j in range(3))
+        for i, w in enumerate(ws)
+    )
 
     # e^{i w T} = cis(Re w T) e^{-Im w T}: phases as (22), decays applied to
-    # the initial amplitudes here and inside `cumulative`.
+    # the initial amplitudes here and inside `_cumulative`.
     p1, p2 = cis(w1.real * T), cis(w2.real * T)
     dec1, dec2 = jnp.exp(-w1.imag * T), jnp.exp(-w2.imag * T)
     c1 = 1j * cdiv(jnp.ones((), jnp.complex128), as_complex(Af) * (w2 - w1))
     c2 = 1j * cdiv(jnp.ones((), jnp.complex128), as_complex(Af) * (w1 - w2))
     d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
-    f_all = f + f_erect + f_meas
-    d = p1 * (cscale(d10, dec1) + c1 * cumulative(f_all, w1)) + p2 * (
-        cscale(d20, dec2) + c2 * cumulative(f_all, w2)
-    )
+    d = p1 * (cscale(d10, dec1) + c1 * I1) + p2 * (cscale(d20, dec2) + c2 * I2)
     # (24): integrate the velocity part by parts (valid when d(v)/dt = vdot in
     # the transported frame, i.e. v.n = 0).
     hk_s = jax.vmap(motion.horizontal)(ts)
@@ -291,9 +342,9 @@ def _linear_closed_form(
     free = s10 * cexpi(w1, T) + s20 * cexpi(w2, T)
     vel = -1j * cdiv(as_complex(q), as_complex(Af * R) * w1 * w2) * hk_s.v
     B1, B2 = acceleration_brackets(design, earth)
-    acc1 = 1j * p1 * cdiv(B1, as_complex(Af) * (w2 - w1)) * cumulative(vdot, w1)
-    acc2 = 1j * p2 * cdiv(B2, as_complex(Af) * (w1 - w2)) * cumulative(vdot, w2)
-    meas = p1 * c1 * cumulative(f_meas, w1) + p2 * c2 * cumulative(f_meas, w2)
+    acc1 = 1j * p1 * cdiv(B1, as_complex(Af) * (w2 - w1)) * V1
+    acc2 = 1j * p2 * cdiv(B2, as_complex(Af) * (w1 - w2)) * V2
+    meas = p1 * c1 * M1 + p2 * c2 * M2
     return ClosedFormSolution(
         ts=ts,
         d=d,
