@@ -5,10 +5,13 @@ closed form.
 """
 
 import abc
+import math
+from typing import ClassVar
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array
 
 from .._custom_types import Scalar, ScalarLike, Vector3
@@ -102,19 +105,85 @@ class AbstractRotation(AbstractPerturbation):
     def is_zero(self) -> bool:
         return is_zero(self.amplitude)
 
+    _axis: ClassVar[int]
+
     def angle(self, t: ScalarLike) -> Scalar:
         """Rotation angle [rad] (right-handed about the body axis)."""
         return jnp.deg2rad(_sines(self.amplitude, self.period, self.phase, t))
+
+    def offset(self, t):
+        return _rotated(self.lever, self.angle(t), self._axis)
+
+    def harmonic_lines(self) -> tuple[Array, Array]:
+        r"""The rotation's lines. The offset is
+        $(\cos\theta - 1)\,p_c + \sin\theta\,p_s$ (`_rotation_vectors`).
+        For one sine, $\theta = a\sin\chi$, $\chi = \omega t + \phi$, the
+        Jacobi-Anger expansions
+        $\sin\theta = 2\sum_{j\,odd} J_j(a)\sin j\chi$ and
+        $\cos\theta = J_0(a) + 2\sum_{j\,even} J_j(a)\cos j\chi$ make it
+        lines at $j\omega$, $j = 1..6$ (`_ROTATION_HARMONICS`; exact: the first
+        left out is $2J_{7}(a) \approx 2(a/2)^7/7!$: 1.2e-13 of the lever
+        for a 5 deg roll, 3.3e-8 for 30 deg; it stays forcing) plus the constant $(J_0(a) - 1)p_c$.
+        For a multi-sine angle the products of its sines make combination
+        tones: only the first-order lines $\theta_k\sin\chi_k\,p_s$ are
+        reported, and the rest, second order in the angle, stays forcing."""
+        pc, ps = _rotation_vectors(self.lever, self._axis)
+        a = jnp.deg2rad(self.amplitude)
+        w = 2 * jnp.pi / self.period
+        phi = self.phase
+        if a.shape[0] != 1:
+            P = jnp.stack(
+                [
+                    a[:, None] * jnp.sin(phi)[:, None] * ps[None, :],
+                    a[:, None] * jnp.cos(phi)[:, None] * ps[None, :],
+                ],
+                axis=1,
+            )
+            return w, P
+        j = np.arange(1, _ROTATION_HARMONICS + 1)
+        Jj = 2 * _bessel_j(j, a[0])
+        odd = jnp.asarray(j % 2 == 1)
+        j = jnp.asarray(j, dtype=w.dtype)
+        vec = jnp.where(odd[:, None], ps[None, :], pc[None, :]) * Jj[:, None]
+        c = jnp.where(odd, jnp.sin(j * phi[0]), jnp.cos(j * phi[0]))
+        s = jnp.where(odd, jnp.cos(j * phi[0]), -jnp.sin(j * phi[0]))
+        P = jnp.stack([c[:, None] * vec, s[:, None] * vec], axis=1)
+        return j * w[0], P
+
+
+# Harmonics of a one-sine rotation carried as lines (`harmonic_lines`).
+_ROTATION_HARMONICS = 6
+
+
+def _bessel_j(j: np.ndarray, a):
+    r"""$J_j(a)$ for integer orders `j` >= 0 (static) by the power series
+    $\sum_m (-1)^m (a/2)^{2m+j}/(m!(m+j)!)$, 20 terms: to round-off (1e-15)
+    for $|a| \le 3$ rad; differentiable in `a`."""
+    m = np.arange(20)
+    log_den = np.array(
+        [[math.lgamma(mm + 1) + math.lgamma(mm + jj + 1) for mm in m] for jj in j]
+    )
+    sign = (-1.0) ** m
+    half = a / 2
+    powers = half ** jnp.asarray(2 * m[None, :] + j[:, None], dtype=float)
+    return jnp.sum(sign[None, :] * powers * jnp.exp(-log_den), axis=1)
+
+
+def _rotation_vectors(lever, axis: int):
+    r"""`(p_c, p_s)` with $R(\theta)\,l - l = (\cos\theta - 1)p_c +
+    \sin\theta\,p_s$ about body axis `axis` (0: forward, 1: left)."""
+    f, left, u = lever[0], lever[1], lever[2]
+    zero = 0.0 * f
+    if axis == 0:
+        return jnp.stack([zero, left, u]), jnp.stack([zero, -u, left])
+    return jnp.stack([f, zero, u]), jnp.stack([u, zero, -f])
 
 
 def _rotated(lever, th, axis: int):
     """$R(\\theta)\\,l - l$ for a rotation by `th` [rad] about body axis `axis`
     (0: forward, 1: left), exactly (not linearised) [m]."""
-    c, s = jnp.cos(th), jnp.sin(th)
-    f, left, u = lever[0], lever[1], lever[2]
-    if axis == 0:
-        return jnp.stack([0.0 * f, left * (c - 1) - u * s, left * s + u * (c - 1)])
-    return jnp.stack([f * (c - 1) + u * s, 0.0 * left, -f * s + u * (c - 1)])
+    pc, ps = _rotation_vectors(lever, axis)
+    return (jnp.cos(th) - 1) * pc + jnp.sin(th) * ps
 
 
 def _rotation_fields(amplitude, period, phase, lever):
@@ -133,7 +202,9 @@ class Roll(AbstractRotation):
 
     $\theta(t) = \sum_k \theta_k \sin(2\pi t/T_k + \phi_k)$ (multi-sine with
     arrays); A at body position `lever` from the roll centre moves by
-    $R_x(\theta)\,l - l$ (exact rotation, not linearised).
+    $R_x(\theta)\,l - l$ (exact rotation, not linearised). A one-sine roll
+    is also six harmonic lines (`harmonic_lines`, Jacobi-Anger), which
+    `FastGyro` propagates exactly: its step need not resolve the roll.
 
     **Arguments:**
 
@@ -153,9 +224,8 @@ class Roll(AbstractRotation):
             amplitude, period, phase, lever
         )
 
-    def offset(self, t):
-        # Positive roll: port up (right-handed about forward), R_x(theta) l - l.
-        return _rotated(self.lever, self.angle(t), 0)
+    # Positive roll: port up (right-handed about forward), R_x(theta) l - l.
+    _axis: ClassVar[int] = 0
 
 
 class Pitch(AbstractRotation):
@@ -173,9 +243,8 @@ class Pitch(AbstractRotation):
             amplitude, period, phase, lever
         )
 
-    def offset(self, t):
-        # Positive pitch: bow down (right-handed about left), R_y(theta) l - l.
-        return _rotated(self.lever, self.angle(t), 1)
+    # Positive pitch: bow down (right-handed about left), R_y(theta) l - l.
+    _axis: ClassVar[int] = 1
 
 
 class Heave(AbstractPerturbation):
