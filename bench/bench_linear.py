@@ -11,7 +11,10 @@
     roll at 10 s) with a Schuler-tuned, moderately fast gyro (m = 2 kg,
     A = 4e-3 kg m^2, C = 3e-3 kg m^2, H0 = 0.4 kg m^2/s: nutation 100 rad/s,
     precession 84.4 min), started in the quasi-steady state:
-    - diffrax: `simulate_linear` (Tsit5, PID controller);
+    - `simulate_linear` with its defaults (`FastGyro(project=False)`, PID
+      rtol 1e-8, atol 1e-10) over the whole hour: its step follows the
+      manoeuvres and the roll's harmonic lines, not the nutation;
+    - diffrax: `simulate_linear(..., solver=Tsit5())` (PID controller);
     - scipy: `solve_ivp` RK45 on the same equation (17) as a real 4-state ODE
       (Re d, Im d, Re d', Im d'), with the forcing v, v' of the transported
       frame from a jitted function of t (`motion.horizontal(t)`, whose psi is
@@ -94,12 +97,20 @@ def bench_frequency(design, repeats):
 # --- (B) time domain -----------------------------------------------------------
 
 
-def bench_diffrax(design, motion, t0, t1, rtol, atol, repeats):
-    ctrl = dfx.PIDController(rtol=rtol, atol=atol)
+def bench_diffrax(design, motion, t0, t1, rtol, atol, repeats, solver=None):
+    """`simulate_linear` with `solver` (None: its default, `FastGyro`
+    (project=False)) and a PID controller at rtol/atol (None: the default)."""
+    ctrl = None if rtol is None else dfx.PIDController(rtol=rtol, atol=atol)
 
     def run():
         return simulate_linear(
-            design, motion, t0, t1, stepsize_controller=ctrl, max_steps=4_000_000
+            design,
+            motion,
+            t0,
+            t1,
+            solver=solver,
+            stepsize_controller=ctrl,
+            max_steps=4_000_000,
         )
 
     t = time.perf_counter()
@@ -199,7 +210,9 @@ def main():
         f"(speed change), rtol = {a.rtol:g}, atol = {a.atol:g}; "
         "one hour extrapolated by duration"
     )
-    dx = bench_diffrax(design, motion, t0, t1, a.rtol, a.atol, a.repeats)
+    dx = bench_diffrax(
+        design, motion, t0, t1, a.rtol, a.atol, a.repeats, solver=dfx.Tsit5()
+    )
     sp = bench_scipy(design, motion, t0, t1, a.rtol, a.atol, a.repeats)
     scale = HOUR / a.span
     print(
@@ -225,11 +238,24 @@ def main():
         f"agreement at t1: |d_diffrax - d_scipy| = {diff:.3g} rad "
         f"(|d| = {abs(dx['d1']):.4g} rad); scipy success: {sp['ok']}"
     )
+    # The documented default: FastGyro(project=False), PID rtol 1e-8, atol
+    # 1e-10, over the whole hour (its steps follow the manoeuvres, so a
+    # window would not extrapolate).
+    fast = bench_diffrax(design, motion, 0.0, HOUR, None, None, a.repeats)
+    print(
+        f"simulate_linear defaults (FastGyro), the whole hour: "
+        f"{fast['median']:.4g} s, {fast['steps']} steps, compile+1st "
+        f"{fast['first']:.3g} s; against Tsit5 extrapolated: "
+        f"{dx['median'] * scale / fast['median']:.3g}x, against scipy RK45: "
+        f"{sp['median'] * scale / fast['median']:.3g}x"
+    )
     if a.full:
-        full = bench_diffrax(design, motion, 0.0, HOUR, a.rtol, a.atol, 1)
+        full = bench_diffrax(
+            design, motion, 0.0, HOUR, a.rtol, a.atol, 1, solver=dfx.Tsit5()
+        )
         print(
-            f"diffrax full hour: {full['median']:.4g} s, {full['steps']} steps "
-            f"(extrapolated: {dx['median'] * scale:.4g} s)"
+            f"diffrax Tsit5 full hour: {full['median']:.4g} s, {full['steps']} "
+            f"steps (extrapolated: {dx['median'] * scale:.4g} s)"
         )
 
 

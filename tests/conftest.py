@@ -29,6 +29,8 @@ SLOW = {
     "test_linear_fast.py::test_default_agrees_with_closed_form_through_a_sharp_turn",
     "test_linear_fast.py::test_gradient_through_the_fast_path_at_constant_steps",
     "test_linear_fast.py::test_default_keeps_the_torques",
+    "test_linear_fast.py::"
+    "test_defaults_run_the_documented_ship_hour_in_steps_set_by_the_motion",
     "test_exact_objective.py::test_batch_in_chunks_equals_vmap",
     "test_time_objectives_torques.py::"
     "test_zero_torques_an_unused_measurement_error_changes_nothing",

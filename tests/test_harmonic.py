@@ -175,22 +175,29 @@ def test_composite_carries_the_vibration_and_heave_lines():
     )
     heave = sj.Heave(1.5, 8.0, 0.4)
     m = sj.Composite(ship.carrier, ship.perturbations + (vib, heave))
+    # The ship's 10 s roll: its first ROTATION_HARMONICS harmonics (one sine).
+    roll_lines = 2 * np.pi / 10.0 * np.arange(1, 7)
+    np.testing.assert_allclose(ship.harmonic_frequencies(), roll_lines, rtol=1e-15)
     np.testing.assert_allclose(
         m.harmonic_frequencies(),
-        2 * np.pi * np.array([50.0, 37.3, 1 / 8.0]),
+        np.concatenate([roll_lines, 2 * np.pi * np.array([50.0, 37.3, 1 / 8.0])]),
         rtol=1e-15,
     )
-    for motion in (ship, sj.AtRest(45.0), ship.carrier):
+    for motion in (sj.AtRest(45.0), ship.carrier):
         assert motion.harmonic_frequencies().shape == (0,)
+
+    def lines(motion, t):
+        u = sj.harmonic_phasors(motion.harmonic_frequencies(), t)
+        V, A = motion.harmonic_kinematics(t)
+        return sj.harmonic_sum(V, u), sj.harmonic_sum(A, u)
 
     @jax.jit
     def rest(t):
-        u = sj.harmonic_phasors(m.harmonic_frequencies(), t)
-        V, A = m.harmonic_kinematics(t)
+        (Vm, Am), (Vs, As) = lines(m, t), lines(ship, t)
         return (
-            m.velocity(t) - sj.harmonic_sum(V, u) - ship.velocity(t),
-            m.acceleration(t) - sj.harmonic_sum(A, u) - ship.acceleration(t),
-            jnp.linalg.norm(sj.harmonic_sum(A, u)),
+            (m.velocity(t) - Vm) - (ship.velocity(t) - Vs),
+            (m.acceleration(t) - Am) - (ship.acceleration(t) - As),
+            jnp.linalg.norm(Am - As),
         )
 
     # Before the manoeuvres, and in the turn's roll-in (1800-1830 s).

@@ -68,8 +68,11 @@ def test_replay_drives_the_linear_model(carrier, replay):
     g = sj.GyroPendulum(m=2.0, A=4e-3, C=3e-3, H0=0.03)
     design = g.replace(z_M=1.2 * sj.tuning(g).z_M_nu2)  # mistuned: v' matters
     save = diffrax.SaveAt(ts=jnp.linspace(0.0, SPAN, 21))
-    by_position = sj.simulate_linear(design, carrier, 0.0, SPAN, saveat=save)
-    by_force = sj.simulate_linear(design, replay, 0.0, SPAN, saveat=save)
+    # Tolerances well below the 1e-9 asked (the default's rtol is 1e-8).
+    tight = diffrax.PIDController(rtol=1e-11, atol=1e-13)
+    kw = dict(saveat=save, stepsize_controller=tight)
+    by_position = sj.simulate_linear(design, carrier, 0.0, SPAN, **kw)
+    by_force = sj.simulate_linear(design, replay, 0.0, SPAN, **kw)
 
     def rel(x, y):
         return float(jnp.max(jnp.abs(x - y)) / jnp.max(jnp.abs(x)))

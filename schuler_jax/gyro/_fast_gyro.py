@@ -275,8 +275,9 @@ class FastGyro(AbstractAdaptiveSolver):
     ($\\omega_1 \\approx H_0/A$, 30-500 rad/s for real gyros) and the
     precession, is integrated exactly by matrix exponentials of the Jacobian
     at the start of each step. Nor by the motion's harmonic lines (a
-    `Vibration`): with `harmonic`, each line the field reports is an
-    oscillator inside that linear part (see the module docstring). Works with `diffrax.ConstantStepSize` and with
+    `Vibration`, a `Heave`, a one-sine `Roll` or `Pitch`): with `harmonic`,
+    each line the field reports is an oscillator inside that linear part
+    (see the module docstring). Works with `diffrax.ConstantStepSize` and with
     `diffrax.PIDController`, `SaveAt(ts=...)` (through its own continuous
     output), every diffrax adjoint, and progress meters.
 

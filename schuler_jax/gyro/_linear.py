@@ -34,7 +34,7 @@ from .._custom_types import Scalar, ScalarLike
 from .._frames import as_complex, cis, east_north, latlon
 from .._validate import is_concrete
 from .._x64 import ensure_x64
-from ..carrier import AbstractMotion, harmonic_phasors
+from ..carrier import AbstractMotion, harmonic_phasors, harmonic_sum
 from ._arguments import check_arguments
 from ._closed_forms import modes, stiffness
 from ._design import GyroPendulum
@@ -152,7 +152,30 @@ def _unstable_message(design, earth) -> str:
     )
 
 
-def _east_north_kinematics(motion: AbstractMotion, t):
+def _pva(motion: AbstractMotion, t):
+    """A's inertial position, velocity and acceleration at `t`. Where the
+    motion keeps the default derivatives (`velocity`, `acceleration` as
+    forward-mode derivatives of `position`), all three from one nested JVP:
+    the same values, traced once instead of three times (the compile time of
+    a solver that differentiates them once more in time, `FastGyro`, is
+    mostly these traces)."""
+    cls = type(motion)
+    if (
+        cls.velocity is AbstractMotion.velocity
+        and cls.acceleration is AbstractMotion.acceleration
+    ):
+        t = jnp.asarray(t, dtype=float)
+        one = jnp.ones_like(t)
+
+        def pv(s):
+            return jax.jvp(motion.position, (s,), (one,))
+
+        (r, v), (_, a) = jax.jvp(pv, (t,), (one,))
+        return r, v, a
+    return motion.position(t), motion.velocity(t), motion.acceleration(t)
+
+
+def _east_north_kinematics(motion: AbstractMotion, t, rva=None):
     """Inertial horizontal $v$, $\\dot v$ of A as East + i North [m/s, m/s^2],
     and the twist rate $w_z$ of the East/North axes [rad/s].
 
@@ -160,7 +183,7 @@ def _east_north_kinematics(motion: AbstractMotion, t):
     quadrature of $w_z$ for the angle $\\psi$ at every call; the solvers here
     carry $\\psi$ along instead ($\\dot\\psi = -w_z$), which is exact and cheap.
     """
-    r, v, a = motion.position(t), motion.velocity(t), motion.acceleration(t)
+    r, v, a = _pva(motion, t) if rva is None else rva
     lat, lon = latlon(r)
     east, north = east_north(lon, lat)
     return (
@@ -256,13 +279,18 @@ class _Field(AbstractSplitField):
         its own `horizontal`. With `switches`, also the motion's own $\\psi$
         (0 where the state carries it) and `_radial`; with a `measurement_error`,
         last, Re and Im of $\\delta v$ [m/s] in the same axes as $v$."""
+        return self._kinematics(t)
+
+    def _kinematics(self, t, rva=None):
+        """`kinematics`, with A's inertial position, velocity and acceleration
+        `rva` if the caller has them (traced once, not twice)."""
         psi = jnp.zeros(())
         own = _has_own_horizontal(self.motion)
         if own:
             hk = self.motion.horizontal(t)
             v, vdot, wz, psi = hk.v, hk.vdot, hk.twist, hk.psi
         else:
-            v, vdot, wz = _east_north_kinematics(self.motion, t)
+            v, vdot, wz = _east_north_kinematics(self.motion, t, rva)
         parts = [v.real, v.imag, vdot.real, vdot.imag, wz]
         if self.switches is not None:
             parts += [psi, *_radial(self.motion, t)]
@@ -286,21 +314,41 @@ class _Field(AbstractSplitField):
         then the lines' coefficients of $\\cos\\omega_k t$, $\\sin\\omega_k t$
         (`AbstractMotion.harmonic_kinematics`) in the same horizontal axes: Re
         and Im of $\\dot v$'s, then of $v$'s, `(k, 2)` each, flattened."""
-        kin = self.kinematics(t)
         omega = self.harmonic_frequencies()
         if omega.shape[0] == 0:
-            return kin
-        V, Acc = self.motion.harmonic_kinematics(t)
-        lat, lon = latlon(self.motion.position(t))
-        east, north = east_north(lon, lat)
-        parts = [Acc @ east, Acc @ north, V @ east, V @ north]
+            return self.kinematics(t)
+        m = self.motion
+        pos, vel, acc = _pva(m, t)
+        kin = self._kinematics(t, (pos, vel, acc))
+        V, Acc = m.harmonic_kinematics(t)
+
+        def axes(r):
+            lat, lon = latlon(r)
+            return jnp.stack(east_north(lon, lat))
+
+        en = axes(pos)
+        # The East/North axes at A move with the lines' displacement X (the
+        # carrier's 330 m/s of Earth rotation seen on axes turned by X/R: as
+        # large as the lines' own velocity for a roll, 5e-5 m/s at 10 m):
+        # v . De[X], to first order, with X from the velocity coefficients
+        # (X_0 = -V_1/w, X_1 = V_0/w; the slow axes' rate leaves 1e-4 of it).
+        X = jnp.stack([-V[:, 1], V[:, 0]], axis=1) / omega[:, None, None]
+        dEN = jax.vmap(lambda x: jax.jvp(axes, (pos,), (x,))[1])(X.reshape(-1, 3))
+        dEN = dEN.reshape(X.shape[:2] + (2, 3))
+        # The slow velocity and acceleration (a line's own on its X is second
+        # order: it stays in the rest).
+        u = harmonic_phasors(omega, t)
+        v = vel - harmonic_sum(V, u)
+        a = acc - harmonic_sum(Acc, u)
+        ve, vn = V @ en[0] + dEN[..., 0, :] @ v, V @ en[1] + dEN[..., 1, :] @ v
+        ae, an = Acc @ en[0] + dEN[..., 0, :] @ a, Acc @ en[1] + dEN[..., 1, :] @ a
+        parts = [ae, an, ve, vn]
         if _has_own_horizontal(self.motion):
             # Its kinematics are in the transported frame: turn by -psi.
             psi = self.motion.horizontal(t).psi
             c, s = jnp.cos(psi), jnp.sin(psi)
             ae, an, ve, vn = parts
             parts = [c * ae + s * an, c * an - s * ae, c * ve + s * vn, c * vn - s * ve]
-        u = harmonic_phasors(omega, t)
         rest = kin.at[:4].add(
             -jnp.stack([jnp.sum(x * u) for x in parts[2:] + parts[:2]])
         )
@@ -392,9 +440,7 @@ def simulate_linear(
     d0: complex | None = None,
     d0_dot: complex | None = None,
     solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController = diffrax.PIDController(
-        rtol=1e-10, atol=1e-14
-    ),
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
     dt0: ScalarLike | None = None,
     adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
     max_steps: int | None = 1_000_000,
@@ -409,15 +455,19 @@ def simulate_linear(
 
     The state is $(\\Re d, \\Im d, \\Re\\dot d, \\Im\\dot d, \\psi)$ (diffrax's
     complex support is incomplete). Arguments after `t1` are diffrax's, with
-    defaults suited to (17). The default solver, `diffrax.Tsit5()`, resolves
-    the nutation. `solver=FastGyro(project=False)` (exponential Rosenbrock
-    4(3)) propagates the linear part of (17), whose coefficients are constant
-    (nutation, precession, damping, erection), exactly by matrix exponentials
-    at every step, so its adaptive step is set by the forcing (the motion), not
-    by the nutation: five minutes of an aircraft turn with a 450 rad/s gyro
-    take about 1e4 steps, where Tsit5 stops at its step limit. It is not yet
-    the default: it compiles and runs slower on short, slow-gyro problems.
-    Every step ends on the motion's `breakpoints()` (see `simulate_nonlinear`).
+    defaults suited to (17). The default solver, `FastGyro(project=False)`
+    (exponential Rosenbrock 4(3)), propagates the linear part of (17), whose
+    coefficients are constant (nutation, precession, damping, erection), and
+    the motion's harmonic lines (a roll's or a vibration's,
+    `AbstractMotion.harmonic_frequencies`) exactly by matrix exponentials at
+    every step, so its adaptive step is set by the manoeuvres, not by the
+    nutation. Measured against `linear_closed_form` with the defaults: one
+    hour of `ship_scenario()` in 6579 steps at 30 rad/s and 6597 at 450 rad/s
+    (1.8e-10 and 9.5e-11 relative); five minutes of a 200 m/s standard-rate
+    180 deg turn at 450 rad/s in 957 steps (2.2e-12), where the former
+    default, `diffrax.Tsit5()`, which resolves the nutation, stops at its
+    1e6-step limit. Every step ends on the motion's `breakpoints()` (see
+    `simulate_nonlinear`).
 
     **Arguments:**
 
@@ -426,10 +476,12 @@ def simulate_linear(
     - `motion`: the motion of the suspension point.
     - `t0`, `t1`: time span [s].
     - `saveat`: diffrax `SaveAt` (default: `t0` and `t1`).
-    - `solver`: default `diffrax.Tsit5()`; `stepsize_controller`: default
-        `PIDController(rtol=1e-10, atol=1e-14)`; `dt0`: default `None` (diffrax
-        picks it) for `FastGyro`, a twentieth of the fastest natural period
-        otherwise.
+    - `solver`: default `FastGyro(project=False)`; `stepsize_controller`:
+        default `PIDController(rtol=1e-8, atol=1e-10)` for `FastGyro` (its
+        embedded estimate is pessimistic: the errors above are 50-5000 times
+        below it), `PIDController(rtol=1e-10, atol=1e-14)` for another solver
+        (e.g. `diffrax.Tsit5()`); `dt0`: default `None` (diffrax picks it) for
+        `FastGyro`, a twentieth of the fastest natural period otherwise.
     - `d0`, `d0_dot`: initial deviation [rad] and rate [rad/s] in the transported
         frame; default: `quasi_steady_state` (no free oscillation).
     - `max_steps`, `throw`: as in diffrax. With `throw=False` a failure is
@@ -507,7 +559,13 @@ def _simulate_linear(
     psi0, v0, _, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
     if solver is None:
-        solver = diffrax.Tsit5()
+        solver = FastGyro(project=False)
+    if stepsize_controller is None:
+        stepsize_controller = (
+            diffrax.PIDController(rtol=1e-8, atol=1e-10)
+            if isinstance(solver, FastGyro)
+            else diffrax.PIDController(rtol=1e-10, atol=1e-14)
+        )
     if dt0 is None and not isinstance(solver, FastGyro):
         dt0 = _default_dt0(md)
     sol = diffrax.diffeqsolve(
