@@ -58,6 +58,12 @@ SLOW = {
     "test_harmonic.py::test_gradients_through_the_lines_match_finite_differences",
     "test_harmonic.py::test_fast_gyro_with_two_lines_converges_monotonically",
     "test_nonlinear.py::test_tuned_body_pendulum_follows_the_vertical_exactly",
+    # With FastGyro as simulate_linear's default (its compile is longer than
+    # Tsit5's): a second gradient check and two limits that CI covers once.
+    "test_time_objectives.py::test_linear_gradient_matches_central_differences",
+    "test_compare.py::test_small_amplitude_limit_residual_is_third_order",
+    "test_time_objectives_torques.py::"
+    "test_the_constant_step_objective_is_the_adaptive_one",
 }
 
 
