@@ -123,7 +123,8 @@ class AbstractRotation(AbstractPerturbation):
         $\cos\theta = J_0(a) + 2\sum_{j\,even} J_j(a)\cos j\chi$ make it
         lines at $j\omega$, $j = 1..6$ (`_ROTATION_HARMONICS`; exact: the first
         left out is $2J_{7}(a) \approx 2(a/2)^7/7!$: 1.2e-13 of the lever
-        for a 5 deg roll, 3.3e-8 for 30 deg; it stays forcing) plus the constant $(J_0(a) - 1)p_c$.
+        for a 5 deg roll, 3.3e-8 for 30 deg; it stays forcing) plus the
+        constant $(J_0(a) - 1)p_c$.
         For a multi-sine angle the products of its sines make combination
         tones: only the first-order lines $\theta_k\sin\chi_k\,p_s$ are
         reported, and the rest, second order in the angle, stays forcing."""
@@ -460,13 +461,16 @@ class Composite(AbstractMotion):
         return self.carrier.breakpoints()
 
     def _lined(self):
-        return [p for p in self.perturbations if p.harmonic_lines()[0].shape[0] > 0]
+        """`(perturbation, omega, P)` of each perturbation with lines
+        (`AbstractPerturbation.harmonic_lines`, evaluated once)."""
+        out = [(p, *p.harmonic_lines()) for p in self.perturbations]
+        return [(p, w, P) for p, w, P in out if w.shape[0] > 0]
 
     def harmonic_frequencies(self) -> Array:
         """The carrier's lines, then those of the perturbations
         (`AbstractPerturbation.harmonic_lines`; `Vibration` reports its own)."""
         ws = [self.carrier.harmonic_frequencies()]
-        ws += [p.harmonic_lines()[0] for p in self._lined()]
+        ws += [w for _, w, _ in self._lined()]
         return jnp.concatenate(ws)
 
     def _axes(self, t):
@@ -505,8 +509,7 @@ class Composite(AbstractMotion):
 
         (B, Bd), (_, Bdd) = jax.jvp(axes_rate, (t,), (one,))
         Vs, As = [V], [A]
-        for p in lined:
-            w, P = p.harmonic_lines()
+        for p, w, P in lined:
             i = 1 if p.frame == "geographic" else 0
             b, bd, bdd = B[i], Bd[i], Bdd[i]
             P0, P1 = P[:, 0] @ b.T, P[:, 1] @ b.T  # B P, (k, 3)

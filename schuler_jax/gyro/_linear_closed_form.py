@@ -310,8 +310,6 @@ def _linear_closed_form(
         def body(psi, k):
             return block(psi, a_, b_, k)
 
-        if nb == 1:
-            return block(psi_start, a_, b_, 0)
         psi_end, sums = jax.lax.scan(body, psi_start, jnp.arange(nb))
         return psi_end, jnp.sum(sums, axis=0)
 
