@@ -37,6 +37,10 @@ import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
 
+# A persistent compilation cache and faster-compiling XLA emitters: most of a
+# run is compilation (schuler_jax.configure_compilation).
+sj.configure_compilation()
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_LOG = os.path.join(ROOT, "examples", "voyages", "voyage.csv")
 READERS = {".csv": sj.read_csv, ".gpx": sj.read_gpx, ".nmea": sj.read_nmea}

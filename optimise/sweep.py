@@ -35,6 +35,10 @@ from matplotlib.colors import LogNorm  # noqa: E402
 import schuler_jax as sj  # noqa: E402
 from schuler_jax import frequency_domain, run_study, velocity_error, write_netcdf  # noqa: E402
 
+# A persistent compilation cache and faster-compiling XLA emitters: most of a
+# run is compilation (schuler_jax.configure_compilation).
+sj.configure_compilation()
+
 
 def schuler_curve(design, H0):
     """The exact nu = 2 tuning z_M(H0) [m] (root of the cubic (25))."""

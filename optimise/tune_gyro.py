@@ -30,6 +30,10 @@ try:
     import numpy as np
 
     import schuler_jax as sj
+
+    # A persistent compilation cache and faster-compiling XLA emitters: most
+    # of a run is compilation (schuler_jax.configure_compilation).
+    sj.configure_compilation()
     from schuler_jax.cli import join_negative_values
 except KeyboardInterrupt:  # Ctrl-C while the libraries load: nothing to save
     print("tune_gyro: interrupted", file=sys.stderr)

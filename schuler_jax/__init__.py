@@ -13,6 +13,10 @@ from . import (
     gyro as gyro,
     plot as plot,
 )
+from ._compilation import (
+    CompilationSettings as CompilationSettings,
+    configure_compilation as configure_compilation,
+)
 from ._x64 import (
     Float64RequiredError as Float64RequiredError,
     ensure_x64 as ensure_x64,

@@ -1,6 +1,26 @@
+import os
+import shutil
+import tempfile
+
 import jax
 import pytest
 from hypothesis import settings
+
+import schuler_jax
+
+# Compilation dominates the suite's time (XLA, about three quarters of its CPU
+# time). One persistent compilation cache for the whole session, shared by the
+# xdist workers, the notebook kernels and the programs the tests start (they
+# inherit the environment), and XLA's faster-compiling CPU emitters
+# (`schuler_jax.configure_compilation`). The folder is new for each session,
+# so no test depends on an earlier run; name one in SCHULER_JAX_CACHE to keep
+# it between runs. The controller sets both in the environment before the
+# workers start, and removes the folder it made at the end.
+_MADE_CACHE = None
+if "SCHULER_JAX_CACHE" not in os.environ:
+    _MADE_CACHE = tempfile.mkdtemp(prefix="schuler-jax-test-cache-")
+    os.environ["SCHULER_JAX_CACHE"] = _MADE_CACHE
+schuler_jax.configure_compilation()
 
 # Physics in float64 (see README: float64 policy); strict promotion so that a
 # silent int->float or float32->float64 promotion fails loudly, as in diffrax.
@@ -67,7 +87,44 @@ SLOW = {
 }
 
 
+# Files whose tests are heaviest (seconds on 2 cores, measured), run first so
+# that the last tests to finish are short ones; notebooks first of all.
+HEAVY_FIRST = (
+    "test_notebooks.py",
+    "test_exact_objective.py",
+    "test_faults.py",
+    "test_linear.py",
+    "test_time_objectives.py",
+    "test_harmonic.py",
+    "test_replay.py",
+    "test_compare.py",
+    "test_time_objectives_torques.py",
+    "test_nonlinear.py",
+    "test_velocity_error.py",
+    "test_objectives.py",
+    "test_robust.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.nodeid.split("/")[-1] in SLOW:
+        name = item.nodeid.split("/")[-1]
+        if name in SLOW:
             item.add_marker(pytest.mark.slow)
+        # One xdist group per file, so that the tests of a file share their
+        # compilations in one process (`--dist loadgroup`); each notebook is
+        # a group of its own, since notebooks share nothing in-process.
+        file = name.split("::")[0]
+        group = name if file == "test_notebooks.py" else file
+        item.add_marker(pytest.mark.xdist_group(group))
+
+    def rank(item):
+        file = item.nodeid.split("/")[-1].split("::")[0]
+        return HEAVY_FIRST.index(file) if file in HEAVY_FIRST else len(HEAVY_FIRST)
+
+    items.sort(key=rank)  # stable: the order within a file is kept
+
+
+def pytest_unconfigure(config):
+    if _MADE_CACHE is not None and not os.environ.get("PYTEST_XDIST_WORKER"):
+        shutil.rmtree(_MADE_CACHE, ignore_errors=True)

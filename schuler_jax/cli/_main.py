@@ -86,6 +86,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `schuler-jax` and `python -m schuler_jax`."""
     # The command line computes physics: float64 always (see the README).
     jax.config.update("jax_enable_x64", True)
+    # Its commands are closed forms: almost all of their time is compiling
+    # small programs, which the persistent cache keeps between calls.
+    from .._compilation import configure_compilation
+
+    configure_compilation()
     parser = build_parser()
     args = parser.parse_args(
         join_negative_values(sys.argv[1:] if argv is None else argv)

@@ -69,7 +69,9 @@ from ._torques import VelocityMeasurementError
 
 # Rows of effect switches (speed, heave, transported frame) for the four
 # linear models: (17); (17) + speed; (17) + speed + heave; (17) in East/North.
-_SWITCHES = jnp.array(
+# A numpy constant: a jnp array here would start JAX's backend at import, before
+# a program can choose its compilation options (`configure_compilation`).
+_SWITCHES = np.array(
     [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
 )
 
@@ -272,7 +274,7 @@ def _compare(
         d = jax.lax.complex(sol.ys[:, 0], sol.ys[:, 1])
         return cis(s_frame * sol.ys[:, 4]) * d, sol.result
 
-    d_lin, results = jax.vmap(linear)(_SWITCHES)
+    d_lin, results = jax.vmap(linear)(jnp.asarray(_SWITCHES))
     lin_result = diffrax.RESULTS.where(
         jnp.all(results == diffrax.RESULTS.successful),
         diffrax.RESULTS.successful,
