@@ -42,6 +42,8 @@ from .carrier import (
     RecordedTrack as RecordedTrack,
     RhumbLine as RhumbLine,
     Roll as Roll,
+    SkippedLines as SkippedLines,
+    SkippedLinesWarning as SkippedLinesWarning,
     SmoothedTrack as SmoothedTrack,
     SpecificForceLog as SpecificForceLog,
     SpecificForceReplay as SpecificForceReplay,

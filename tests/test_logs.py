@@ -11,6 +11,7 @@ import pytest
 
 from schuler_jax.carrier import (
     LogFormatError,
+    SkippedLinesWarning,
     VoyageLog,
     read_csv,
     read_gpx,
@@ -188,8 +189,8 @@ def test_csv_gap(tmp_path):
     lines = _lines("voyage.csv")
     del lines[50:70]  # 20 s missing after line 50
     with pytest.raises(LogFormatError, match=r"line 51: gap of 21 s after line 50"):
-        read_csv(_write(tmp_path, "a.csv", lines))
-    log = read_csv(_write(tmp_path, "a.csv", lines), max_gap=None)
+        read_csv(_write(tmp_path, "a.csv", lines), max_gap=10.0)
+    log = read_csv(_write(tmp_path, "a.csv", lines))  # gaps accepted by default
     assert len(log) == 1201 - 20
 
 
@@ -215,12 +216,26 @@ def test_nmea_bad_checksum_and_truncated(tmp_path):
     bad = list(lines)
     assert bad[20].startswith("$GPVTG,")
     bad[20] = bad[20].replace(",T,", ",T,7", 1)  # corrupted, checksum kept
+    p = _write(tmp_path, "a.nmea", bad)
     with pytest.raises(LogFormatError, match=r"line 21: bad NMEA checksum"):
-        read_nmea(_write(tmp_path, "a.nmea", bad))
+        read_nmea(p, strict=True)
+    # By default the corrupted line is skipped, reported and warned about.
+    with pytest.warns(SkippedLinesWarning, match=r"VTG sentence with a bad checksum"):
+        log = read_nmea(p)
+    assert len(log) == 301 and np.isfinite(log.speed).all()
+    assert [(s.kind, s.count, s.line) for s in log.skipped] == [
+        ("VTG sentence with a bad checksum", 1, 21)
+    ]
     bad = list(lines)
     bad[33] = bad[33][:30]  # a truncated sentence has lost its *hh
+    p = _write(tmp_path, "b.nmea", bad)
     with pytest.raises(LogFormatError, match=r"line 34: bad NMEA checksum.*missing"):
-        read_nmea(_write(tmp_path, "b.nmea", bad))
+        read_nmea(p, strict=True)
+    with pytest.warns(SkippedLinesWarning, match=r"RMC sentence without checksum"):
+        log = read_nmea(p)
+    # Line 34 was the RMC of fix 12; its GGA still gives the fix, without speed
+    # (the VTG after it still gives speed and course).
+    assert len(log) == 301 and log.places[11] == "line 35"
 
 
 def test_nmea_backward_time_and_void_fix(tmp_path):
@@ -232,8 +247,11 @@ def test_nmea_backward_time_and_void_fix(tmp_path):
     bad = list(lines)
     body = bad[3][1 : bad[3].index("*")].replace(",A,", ",V,", 1)
     bad[3] = gen._nmea(body)
-    with pytest.raises(LogFormatError, match=r"line 4: void fix \(RMC status 'V'\)"):
-        read_nmea(_write(tmp_path, "b.nmea", bad))
+    p = _write(tmp_path, "b.nmea", bad)
+    with pytest.raises(LogFormatError, match=r"line 4: void fix \(RMC status V\)"):
+        read_nmea(p, strict=True)
+    with pytest.warns(SkippedLinesWarning, match=r"void fix \(RMC status V\)"):
+        assert len(read_nmea(p)) == 301  # the fix keeps its GGA
 
 
 def test_voyage_log_validates():
@@ -258,3 +276,128 @@ def test_missing_parser_names_the_extra(monkeypatch, tmp_path):
     monkeypatch.setattr(builtins, "__import__", no_gpxpy)
     with pytest.raises(ImportError, match=r"pip install schuler-jax\[logs\]"):
         read_gpx(os.path.join(VOYAGES, "voyage.gpx"))
+
+
+# -- what receivers write -------------------------------------------------------------
+
+
+def _fix(gen, hms, lat="5400.00000", quality="1", talker="GP"):
+    return gen._nmea(
+        f"{talker}GGA,{hms},{lat},N,01000.00000,E,{quality},09,1.0,5.0,M,,M,,"
+    )
+
+
+def test_nmea_skips_what_is_not_a_fix_and_reports_it(tmp_path):
+    gen = _generator()
+    lines = [
+        "# Name: a receiver",
+        "",
+        "$GPGSV,3,1,12,28,14,150,41",  # no checksum: skipped all the same
+        "!AIVDM,1,1,,B,13nUgBWP01PkHvDU7<kC4wvJ2>`<,0*27",
+        "\x00\xb5b\x01\x07binary",
+        gen._nmea("PGRME,15.0,M,45.0,M,25.0,M"),
+        _fix(gen, "120000.00", quality="0"),
+        _fix(gen, "120001.00"),
+        _fix(gen, "120001.00", talker="GL"),  # the same epoch, another talker
+        _fix(gen, "120002.00", lat="5400.00010"),
+        _fix(gen, "120003.00", quality="8"),
+        _fix(gen, "120004.00", quality="7"),
+        _fix(gen, "120005.00", lat="5400.00020"),
+    ]
+    p = _write(tmp_path, "r.nmea", lines)
+    with pytest.warns(SkippedLinesWarning) as caught:
+        log = read_nmea(p)
+    assert len(caught) == 1
+    np.testing.assert_array_equal(log.times, [0.0, 1.0, 4.0])
+    assert log.places == ("line 8", "line 10", "line 13")
+    np.testing.assert_array_equal(log.quality, [1.0, 1.0, 1.0])
+    got = {s.kind: (s.count, s.line) for s in log.skipped}
+    assert got == {
+        "comment": (1, 1),
+        "blank line": (1, 2),
+        "$GPGSV sentence": (1, 3),
+        "!AIVDM sentence": (1, 4),
+        "not an NMEA sentence": (1, 5),
+        "$PGRME sentence": (1, 6),
+        "void fix (GGA quality 0)": (1, 7),
+        "simulated fix (GGA quality 8)": (1, 11),
+        "manual fix (GGA quality 7)": (1, 12),
+    }
+    message = str(caught[0].message)
+    assert (
+        "simulated fix (GGA quality 8) (first at line 11: $GPGGA,120003.00" in message
+    )
+    # strict: today's reader, refusing the first line it cannot use.
+    with pytest.raises(LogFormatError, match=r"line 1: a comment line: '# Name"):
+        read_nmea(p, strict=True)
+    with pytest.raises(LogFormatError, match=r"line 2: void fix \(GGA quality 0\)"):
+        read_nmea(_write(tmp_path, "s.nmea", lines[5:]), strict=True)
+
+
+def test_nmea_sentences_of_one_epoch_agree_within_tolerance(tmp_path):
+    gen = _generator()
+    # 0.00060' of latitude = 1.11 m apart.
+    lines = [
+        _fix(gen, "120001.00"),
+        _fix(gen, "120001.00", lat="5400.00060", talker="GL"),
+        _fix(gen, "120002.00"),
+    ]
+    p = _write(tmp_path, "d.nmea", lines)
+    with pytest.raises(
+        LogFormatError,
+        match=r"line 2: lat 54.00001 disagrees with 54 from line 1 of the same fix "
+        r"by 1.11 m .*`tolerance`.*: \$GLGGA,120001.00,",
+    ):
+        read_nmea(p)
+    assert len(read_nmea(p, tolerance=1.2)) == 2
+
+
+def test_nmea_partial_field_is_nan_and_strict_names_optional(tmp_path):
+    gen = _generator()
+    lines = [
+        gen._nmea("GPRMC,120000.00,A,5400.00000,N,01000.00000,E,0.00,,140524,,,A"),
+        gen._nmea("GPRMC,120001.00,A,5400.00000,N,01000.00000,E,1.00,90.0,140524,,,A"),
+        gen._nmea("GPRMC,120002.00,A,5400.00000,N,01000.00000,E,1.00,91.0,140524,,,A"),
+    ]
+    p = _write(tmp_path, "c.nmea", lines)
+    log = read_nmea(p)
+    np.testing.assert_array_equal(log.course, [np.nan, 90.0, 91.0])
+    assert log.quality is None and log.height is None
+    with pytest.raises(LogFormatError, match=r"line 1: no course .*`optional=`"):
+        read_nmea(p, strict=True)
+    assert read_nmea(p, strict=True, optional=("speed",)).course is None
+
+
+def test_nmea_malformed_fields_name_the_line(tmp_path):
+    gen = _generator()
+    good = gen._nmea("GPRMC,120001.00,A,5400.00000,N,01000.00000,E,1.0,90.0,140524,,,A")
+    cases = {
+        "GPRMC,120000.00,A,5400.00000,N,01000.00000,E,1.0,90.0,2208-1,,,A": (
+            r"line 1: RMC date '2208-1' is not a date ddmmyy: \$GPRMC,120000.00,A"
+        ),
+        "GPRMC,12:00:00,A,5400.00000,N,01000.00000,E,1.0,90.0,140524,,,A": (
+            r"line 1: RMC time '12:00:00' is not hhmmss"
+        ),
+        "GPRMC,120000.00,A,54x0.00000,N,01000.00000,E,1.0,90.0,140524,,,A": (
+            r"line 1: latitude '54x0.00000' 'N' is not ddmm.mm N/S"
+        ),
+        "GPRMC,120000.00,A,5400.00000,N,01000.00000,E,fast,90.0,140524,,,A": (
+            r"line 1: RMC speed \[kn\] 'fast' is not a number"
+        ),
+        "GPGGA,120000.00,5400.00000,N,01000.00000,E,9,09,1.0,5.0,M,,M,,": (
+            r"line 1: GGA fix quality '9' is not one of 0-8"
+        ),
+    }
+    for i, (body, match) in enumerate(cases.items()):
+        with pytest.raises(LogFormatError, match=match):
+            read_nmea(_write(tmp_path, f"m{i}.nmea", [gen._nmea(body), good]))
+
+
+def test_messages_show_values_not_reprs(tmp_path):
+    lines = _lines("voyage.csv")
+    cells = lines[99].split(",")
+    cells[1] = "91.0"
+    lines[99] = ",".join(cells)
+    with pytest.raises(LogFormatError) as err:
+        read_csv(_write(tmp_path, "a.csv", lines))
+    assert str(err.value).endswith("`lat` must be finite and in [-90, 90] deg; got 91.")

@@ -44,6 +44,8 @@ from ._imu import (
 from ._logs import (
     DEFAULT_COLUMNS as DEFAULT_COLUMNS,
     LogFormatError as LogFormatError,
+    SkippedLines as SkippedLines,
+    SkippedLinesWarning as SkippedLinesWarning,
     VoyageLog as VoyageLog,
     read_csv as read_csv,
 )

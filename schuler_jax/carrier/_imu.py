@@ -121,7 +121,7 @@ def read_specific_force(
     fields = {k: _FORCE_UNITS for k in (*_LEVEL, *_BODY)} | {
         k: angle for k in _ATTITUDE
     }
-    values, times, tunit, places, source = _read_table(
+    values, times, tunit, places, source, _ = _read_table(
         path, fields, ("time", "f_up"), columns, units, delimiter
     )
     level = [k in values for k in _LEVEL[:2]]

@@ -1,12 +1,15 @@
 """Readers for recorded voyages: CSV tables, GPX tracks and NMEA 0183 logs.
 
 Each reader returns a `VoyageLog`: the samples as they are in the file, in
-file order, with times in seconds from the first sample. Nothing is dropped,
-reordered or repaired: a truncated line, a bad checksum, a repeated or
-backward timestamp, a gap longer than `max_gap`, a latitude outside
-[-90, 90] deg, a longitude outside [-180, 360) deg or a missing value raises
-`LogFormatError`, whose message names the file and the line (CSV, NMEA) or the
-track point (GPX) where it occurs.
+file order, with times in seconds from the first sample. Nothing is reordered
+or repaired: a truncated line, a repeated or backward timestamp, a gap longer
+than `max_gap`, a latitude outside [-90, 90] deg, a longitude outside
+[-180, 360) deg or a malformed value raises `LogFormatError`, whose message
+names the file and the line (CSV, NMEA) or the track point (GPX) and quotes
+it. What a reader passes over (comment lines, sentences that are not fixes,
+void fixes) it lists in the log's `skipped` report, and it warns once with
+that report (`SkippedLinesWarning`) unless only comments and blank lines were
+passed over; `strict=True` refuses them instead.
 
 GPX and NMEA use the parsers `gpxpy` and `pynmea2`, the optional extra
 `pip install schuler-jax[logs]`; CSV needs nothing beyond the standard library.
@@ -18,6 +21,7 @@ import datetime as dt
 import math
 import os
 import re
+import warnings
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -39,6 +43,8 @@ _UNITS = {
 }
 _TIME_UNITS = ("s", "iso", "unix")
 _OPTIONAL = ("height", "speed", "course", "hdop")
+# Per-sample fields that may be None (not in the file) or NaN at some samples.
+_PER_FIX = (*_OPTIONAL, "quality")
 DEFAULT_COLUMNS = {
     "time": "time [s]",
     "lat": "lat [deg]",
@@ -62,6 +68,97 @@ class LogFormatError(ValueError):
         self.source, self.place, self.reason = source, place, reason
         where = ": ".join(str(x) for x in (source, place) if x)
         super().__init__(f"{where}: {reason}" if where else reason)
+
+
+class SkippedLinesWarning(UserWarning):
+    """A reader passed over lines that could have held data (sentences that
+    are not fixes, void or simulated fixes, corrupted lines); the message lists
+    them by kind, and the returned log's `skipped` holds the same report."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SkippedLines:
+    """One kind of line a reader passed over, in a log's `skipped` report.
+
+    **Fields:** `kind` (e.g. "comment", "GPGSV sentence", "void fix (RMC
+    status V)"), `count` (how many lines of that kind), `line` (the first
+    one's line number, from 1), `text` (that line, shortened to 72 characters,
+    non-printable bytes as `?`).
+    """
+
+    kind: str
+    count: int
+    line: int
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.count} x {self.kind} (first at line {self.line}: {self.text})"
+
+
+# Kinds that hold no data: listed in the report, but no warning for them.
+_QUIET_KINDS = ("blank line", "comment")
+
+
+def _quote(text: str, width: int = 72) -> str:
+    """A line as a message quotes it: printable ASCII, shortened."""
+    clean = "".join(c if " " <= c <= "~" else "?" for c in text.strip())
+    return clean if len(clean) <= width else clean[: width - 3] + "..."
+
+
+class _Skips:
+    """Counts what a reader passes over, by kind, in file order of first
+    appearance; with `strict`, the first one is a `LogFormatError` instead."""
+
+    def __init__(self, source, strict: bool, reader: str):
+        self.source, self.strict, self.reader = source, strict, reader
+        self._kinds: dict[str, list] = {}
+
+    def add(
+        self,
+        kind: str,
+        line: int,
+        text: str,
+        why: str | None = None,
+        fatal: bool = True,
+    ):
+        """Count one line of `kind`; with `strict` and `fatal`, raise instead
+        (`why`: the error's reason, default `kind`)."""
+        if self.strict and fatal:
+            raise LogFormatError(
+                self.source,
+                f"line {line}",
+                f"{why or kind}: {_quote(text)!r} (`strict=True` reads no line "
+                "it cannot use; the default skips it and reports it).",
+            )
+        entry = self._kinds.get(kind)
+        if entry is None:
+            self._kinds[kind] = [1, line, _quote(text)]
+        else:
+            entry[0] += 1
+
+    def report(self) -> tuple[SkippedLines, ...]:
+        return tuple(SkippedLines(k, c, n, t) for k, (c, n, t) in self._kinds.items())
+
+    def summary(self, limit: int = 8) -> str:
+        """The report in one line, the kinds that could hold data first."""
+        report = sorted(self.report(), key=lambda x: x.kind in _QUIET_KINDS)
+        items = [str(x) for x in report]
+        if len(items) > limit:
+            items = items[:limit] + [f"... and {len(items) - limit} more kinds"]
+        return "; ".join(items)
+
+    def warn(self):
+        loud = [x for x in self.report() if x.kind not in _QUIET_KINDS]
+        if loud:
+            lines = "\n  ".join(str(x) for x in loud)
+            warnings.warn(
+                SkippedLinesWarning(
+                    f"{self.reader}: {self.source}: skipped {sum(x.count for x in loud)}"
+                    f" lines it could not use (the log's `skipped` lists them; "
+                    f"`strict=True` refuses them):\n  {lines}"
+                ),
+                stacklevel=3,
+            )
 
 
 def _require(module: str):
@@ -99,15 +196,23 @@ class VoyageLog:
     - `course`: course over ground, clockwise from true North [deg], in
         [-180, 360), or None.
     - `hdop`: horizontal dilution of precision [-], > 0, or None.
+    - `quality`: the receiver's fix quality (NMEA GGA: 1 GPS, 2 differential,
+        3 PPS, 4 RTK fixed, 5 RTK float, 6 estimated/dead reckoning), or None.
+        Manual (7) and simulated (8) fixes are never read as fixes.
     - `start`: the UTC time of the first sample (a timezone-aware `datetime`),
         or None when the file gives none (a CSV of seconds, NMEA without RMC).
     - `source`: the file read, or None.
     - `places`: for each sample, where it is in the file ("line 12",
         "point 7 (line 30)"), so later checks can name it.
+    - `skipped`: what the reader passed over, one `SkippedLines` per kind
+        (empty when it read every line).
 
-    The arrays are read-only float64 NumPy arrays. The record is validated when
-    built: equal lengths, at least 2 samples, finite values in range and
-    strictly increasing times (a `LogFormatError` naming the sample's place).
+    The arrays are read-only float64 NumPy arrays. An optional field given at
+    some samples only is NaN where the file has no value (an RMC without
+    course while the receiver stands still, a fix without its GGA). The record
+    is validated when built: equal lengths, at least 2 samples, finite times,
+    positions and (where given) values in range, and strictly increasing times
+    (a `LogFormatError` naming the sample's place).
     """
 
     times: np.ndarray
@@ -117,12 +222,14 @@ class VoyageLog:
     speed: np.ndarray | None = None
     course: np.ndarray | None = None
     hdop: np.ndarray | None = None
+    quality: np.ndarray | None = None
     start: dt.datetime | None = None
     source: str | None = None
     places: tuple[str, ...] | None = None
+    skipped: tuple[SkippedLines, ...] = ()
 
     def __post_init__(self):
-        for name in ("times", "lat", "lon", *_OPTIONAL):
+        for name in ("times", "lat", "lon", *_PER_FIX):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         n = self.times.shape[0] if self.times.ndim == 1 else -1
         if n < 2:
@@ -131,7 +238,7 @@ class VoyageLog:
                 None,
                 f"`times` must be 1-d with >= 2 samples, got shape {self.times.shape}.",
             )
-        for name in ("lat", "lon", *_OPTIONAL):
+        for name in ("lat", "lon", *_PER_FIX):
             a = getattr(self, name)
             if a is not None and a.shape != (n,):
                 raise LogFormatError(
@@ -147,6 +254,7 @@ class VoyageLog:
                 self.source, None, f"`places` must name {n} samples, got {len(places)}."
             )
         object.__setattr__(self, "places", tuple(places))
+        object.__setattr__(self, "skipped", tuple(self.skipped))
         _check_values(self)
         _check_times(self.times, self.places, self.source, None)
 
@@ -172,7 +280,7 @@ class VoyageLog:
                 f"t = {self.times[1]:.6g} s)."
             )
         cut = {}
-        for name in ("times", "lat", "lon", *_OPTIONAL):
+        for name in ("times", "lat", "lon", *_PER_FIX):
             value = getattr(self, name)
             cut[name] = None if value is None else value[:n]
         assert self.places is not None  # filled in __post_init__
@@ -194,6 +302,7 @@ _RANGES = {
     "speed": (lambda a: a >= 0, ">= 0 m/s"),
     "course": (lambda a: (a >= -180) & (a < 360), "in [-180, 360) deg"),
     "hdop": (lambda a: a > 0, "> 0"),
+    "quality": (lambda a: np.isin(a, np.arange(1.0, 7.0)), "one of 1-6"),
 }
 
 
@@ -203,13 +312,16 @@ def _check_values(log: VoyageLog):
         a = getattr(log, name)
         if a is None:
             continue
-        bad = ~(np.isfinite(a) & ok(np.where(np.isfinite(a), a, 0.0)))
+        # NaN: not logged at that sample (optional fields only); +-inf never.
+        absent = np.isnan(a) if name in _PER_FIX else np.zeros(a.shape, bool)
+        bad = ~absent & ~(np.isfinite(a) & ok(np.where(np.isfinite(a), a, 0.0)))
         if bad.any():
             i = int(np.argmax(bad))
+            what = "finite and " if name in ("lat", "lon") else ""
             raise LogFormatError(
                 log.source,
                 log.places[i],
-                f"`{name}` must be finite and {allowed}; got {a[i]!r}.",
+                f"`{name}` must be {what}{allowed}; got {float(a[i]):g}.",
             )
 
 
@@ -219,7 +331,7 @@ def _check_times(times, places, source, max_gap):
     bad = ~np.isfinite(times)
     if bad.any():
         i = int(np.argmax(bad))
-        raise LogFormatError(source, places[i], f"time is not finite: {times[i]!r}.")
+        raise LogFormatError(source, places[i], f"time is not finite: {times[i]:g}.")
     step = np.diff(times)
     if (step <= 0).any():
         i = int(np.argmax(step <= 0)) + 1
@@ -290,7 +402,8 @@ def _read_table(
     """Read a delimited table with a header row of `name [unit]` cells.
 
     Returns (values: field -> float array in the field's first unit, times
-    (float seconds or datetimes), time unit, places, source).
+    (float seconds or datetimes), time unit, places, source, the skipped
+    comment and blank lines).
     """
     source = _source_name(path)
     columns = dict(columns or {})
@@ -304,7 +417,15 @@ def _read_table(
             )
     with open(path, newline="", encoding="utf-8") as fh:
         lines = list(enumerate(fh, start=1))
-    body = [(n, s) for n, s in lines if s.strip() and not s.lstrip().startswith("#")]
+    skips = _Skips(source, False, "read_csv")
+    body = []
+    for n, text in lines:
+        if not text.strip():
+            skips.add("blank line", n, text)
+        elif text.lstrip().startswith("#"):
+            skips.add("comment", n, text)
+        else:
+            body.append((n, text))
     if not body:
         raise LogFormatError(source, None, "no header row (the file is empty).")
     head_line, head_text = body[0]
@@ -383,7 +504,7 @@ def _read_table(
                     source, place, f"`{field}` is not a number: {v!r}."
                 ) from None
         values[field] = out
-    return values, times, tunit, tuple(places), source
+    return values, times, tunit, tuple(places), source, skips.report()
 
 
 def _seconds(times, tunit, start):
@@ -402,7 +523,7 @@ def read_csv(
     *,
     columns: Mapping[str, str] | None = None,
     units: Mapping[str, str] | None = None,
-    max_gap: float | None = 10.0,
+    max_gap: float | None = None,
     start: dt.datetime | None = None,
     delimiter: str = ",",
 ) -> VoyageLog:
@@ -412,8 +533,9 @@ def read_csv(
     default names and units are `DEFAULT_COLUMNS`: `time [s]`, `lat [deg]`,
     `lon [deg]` (required), and `height [m]`, `speed [m/s]`, `course [deg]`,
     `hdop` (optional: a column that is absent gives None). Other columns are
-    ignored. Lines that are blank or start with `#` are skipped (and still
-    counted for line numbers).
+    ignored. Lines that are blank or start with `#` (a comment header) are
+    skipped, still counted for line numbers and listed in the log's
+    `skipped`.
 
     Units: `time` in `s` (seconds, any origin), `unix` (seconds since
     1970-01-01 UTC) or `iso` (ISO 8601 date-times; naive ones are taken as
@@ -438,7 +560,7 @@ def read_csv(
     value, a value out of range, a repeated or backward time, a gap.
     """
     fields = {k: _UNITS[k] for k in ("lat", "lon", *_OPTIONAL)}
-    values, times, tunit, places, source = _read_table(
+    values, times, tunit, places, source, skipped = _read_table(
         path, fields, ("time", "lat", "lon"), columns, units, delimiter
     )
     secs, start = _seconds(times, tunit, start)
@@ -451,12 +573,15 @@ def read_csv(
         start=start,
         source=source,
         places=places,
+        skipped=skipped,
     )
 
 
 __all__ = [
     "DEFAULT_COLUMNS",
     "LogFormatError",
+    "SkippedLines",
+    "SkippedLinesWarning",
     "VoyageLog",
     "read_csv",
 ]
