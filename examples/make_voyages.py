@@ -14,7 +14,9 @@ HDOP * UERE / sqrt(2) per horizontal axis (UERE 4 m, HDOP 0.9-1.2, so about
 - `voyage.nmea`: the first 300 s as NMEA 0183 RMC/GGA/VTG, with the clock
   set to start at 23:58:00 UTC so that the log runs through midnight;
 - `imu.csv`: the true specific force f = a - g (inertial acceleration less
-  gravity) in East/North/Up [m/s^2] at 1 Hz (noise-free).
+  gravity) in East/North/Up [m/s^2] at 1 Hz (noise-free), in the model's
+  geocentric axes (declared `# reference: model`; a real IMU's are the plumb
+  line's).
 
 The noise is drawn from the seeded generator applied to the truth *as written*
 (`observe(read_truth(...))`), so the tests rebuild the generated values
@@ -69,7 +71,7 @@ def write_truth(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._smoothing import earth_relative_kinematics
+    from schuler_jax.carrier import earth_relative_kinematics
 
     course = truth_course()
     ts = jnp.arange(0.0, DURATION + 1.0)
@@ -114,12 +116,15 @@ def write_imu(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._imu import specific_force
+    from schuler_jax import specific_force
 
     course = truth_course()
     ts = jnp.arange(0.0, IMU_SPAN + 1.0)
     f = np.asarray(jax.jit(jax.vmap(lambda t: specific_force(course, t)))(ts))
     with open(path, "w", newline="") as fh:
+        # The model's own geocentric axes, not a levelled IMU's plumb line
+        # (read_specific_force reads this declaration).
+        fh.write("# reference: model (specific_force of the true course)\n")
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["time [s]", "f_east [m/s^2]", "f_north [m/s^2]", "f_up [m/s^2]"])
         for k, t in enumerate(np.asarray(ts)):

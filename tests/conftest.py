@@ -62,6 +62,10 @@ SLOW = {
     # Tsit5's): a second gradient check and two limits that CI covers once.
     "test_time_objectives.py::test_linear_gradient_matches_central_differences",
     "test_compare.py::test_small_amplitude_limit_residual_is_third_order",
+    # Two compilations of simulate_linear for an hour at rest (about 50 s);
+    # test_plumb_and_model_references_at_rest checks the same acceleration
+    # to 1e-12 m/s^2 in the default run.
+    "test_logs_imu.py::test_levelled_imu_at_rest_for_an_hour_is_the_models_answer",
     "test_time_objectives_torques.py::"
     "test_the_constant_step_objective_is_the_adaptive_one",
 }

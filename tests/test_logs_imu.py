@@ -41,7 +41,7 @@ def carrier():
 def replay(carrier):
     tk = jnp.arange(0.0, SPAN + 5.0, DT)
     f = jax.jit(jax.vmap(lambda t: specific_force(carrier, t)))(tk)
-    return SpecificForceReplay(carrier, tk, f, degree=5)
+    return SpecificForceReplay(carrier, tk, f, degree=5, reference="model")
 
 
 def test_specific_force_sign_at_rest():
@@ -93,6 +93,8 @@ def test_replay_drives_the_linear_model(carrier, replay):
 def test_example_accelerometer_log_along_smoothed_track():
     flog = read_specific_force(os.path.join(VOYAGES, "imu.csv"))
     assert flog.frame == "level" and flog.force.shape == (1201, 3)
+    # The generator wrote the model's own axes and says so in the file.
+    assert flog.reference == "model"
     track = SmoothedTrack.from_log(
         read_csv(os.path.join(VOYAGES, "voyage.csv")),
         jerk_psd=1e-5,
@@ -148,4 +150,78 @@ def test_bad_input(tmp_path):
         read_specific_force(p)
     p.write_text("time [s],f_east,f_forward,f_up\n0,0,0,9.8\n1,0,0,9.8\n")
     with pytest.raises(LogFormatError, match="level frame"):
+        read_specific_force(p)
+
+
+# -- which vertical: a levelled IMU reads against the plumb line -------------------
+
+
+def _plumb_reading_at_rest(lat_deg, earth):
+    """What a perfect IMU levelled to the plumb line reads at rest on the
+    model's sphere, in closed form: (0, 0, |g(R) - Omega x (Omega x R)|)."""
+    phi = np.deg2rad(lat_deg)
+    g = float(earth.mu) / float(earth.R) ** 2
+    centrifugal = float(earth.Omega) ** 2 * float(earth.R)
+    up = g - centrifugal * np.cos(phi) ** 2
+    north = centrifugal * np.sin(phi) * np.cos(phi)
+    return np.array([0.0, 0.0, np.hypot(up, north)]), north
+
+
+def test_plumb_and_model_references_at_rest():
+    earth = sj.Earth()
+    rest = sj.AtRest(63.0, 20.0)
+    plumb, north = _plumb_reading_at_rest(63.0, earth)
+    assert north == pytest.approx(0.0137, abs=1e-4)  # physics.md 1c at 63 deg
+    np.testing.assert_allclose(specific_force(rest, 7.0, "plumb"), plumb, atol=1e-12)
+    model = np.asarray(specific_force(rest, 7.0))
+    assert model[1] == pytest.approx(north, rel=1e-12)
+    # A levelled IMU's log, replayed as "plumb" (the default), gives the
+    # motion's acceleration back; read as model axes it would not (by the
+    # whole horizontal term, a 1.4 mrad tilt).
+    tk = np.arange(0.0, 3601.0, 600.0)
+    log = np.tile(plumb, (tk.size, 1))
+    as_plumb = SpecificForceReplay(rest, tk, log)
+    as_model = SpecificForceReplay(rest, tk, log, reference="model")
+    for t in (0.0, 1234.5, 3600.0):
+        exact = np.asarray(rest.acceleration(t))
+        np.testing.assert_allclose(as_plumb.acceleration(t), exact, rtol=0, atol=1e-12)
+        miss = np.linalg.norm(np.asarray(as_model.acceleration(t)) - exact)
+        assert miss == pytest.approx(north, rel=1e-3)
+    with pytest.raises(ValueError, match="`reference` must be 'plumb'"):
+        SpecificForceReplay(rest, tk, log, reference="geodetic")
+
+
+def test_levelled_imu_at_rest_for_an_hour_is_the_models_answer():
+    """physics.md 1c: a perfect levelled IMU at rest, replayed for an hour,
+    within 1 arcsec of the model driven by the motion itself."""
+    earth = sj.Earth()
+    rest = sj.AtRest(63.0)
+    plumb, _ = _plumb_reading_at_rest(63.0, earth)
+    tk = np.arange(0.0, 3601.0, 60.0)
+    replay = SpecificForceReplay(rest, tk, np.tile(plumb, (tk.size, 1)))
+    g = sj.GyroPendulum(m=2.0, A=4e-3, C=3e-3, H0=0.03)
+    design = g.replace(z_M=1.2 * sj.tuning(g).z_M_nu2)
+    save = diffrax.SaveAt(ts=jnp.linspace(0.0, 3600.0, 61))
+    by_motion = sj.simulate_linear(design, rest, 0.0, 3600.0, saveat=save)
+    by_imu = sj.simulate_linear(design, replay, 0.0, 3600.0, saveat=save)
+    arcsec = np.deg2rad(1.0 / 3600.0)
+    gap = float(jnp.max(jnp.abs(by_imu.d - by_motion.d))) / arcsec
+    print(f"levelled IMU at rest, 1 h: {gap:.2e} arcsec from the model's answer")
+    assert gap < 1.0
+    # The at-rest answer is not trivially small (the comparison has teeth).
+    assert float(jnp.max(jnp.abs(by_motion.d))) / arcsec > 10.0
+
+
+def test_reference_declared_in_the_file(tmp_path):
+    head = (
+        "time [s],f_east [m/s^2],f_north [m/s^2],f_up [m/s^2]\n0,0,0,9.8\n1,0,0,9.8\n"
+    )
+    p = tmp_path / "imu.csv"
+    p.write_text(head)
+    assert read_specific_force(p).reference == "plumb"  # a real IMU's, by default
+    assert read_specific_force(p, reference="model").reference == "model"
+    p.write_text("# logged by the simulator\n# reference: model\n" + head)
+    assert read_specific_force(p).reference == "model"
+    p.write_text("# reference: geoid\n" + head)
+    with pytest.raises(LogFormatError, match=r"line 1: reference 'geoid' is not"):
         read_specific_force(p)
