@@ -1,6 +1,6 @@
 """An independent reading of NMEA 0183 fixes, for checking `read_nmea` on real
 receiver captures: plain string splitting and the XOR checksum, written apart
-from the library's reader (no pynmea2, no shared code).
+from the library's reader (no shared code).
 
 A fix is one UTC time of day at which the file has at least one valid RMC
 (status A) or GGA (quality 1-6) sentence with a position, from any talker;

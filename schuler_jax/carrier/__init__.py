@@ -50,6 +50,7 @@ from ._logs import (
     read_csv as read_csv,
 )
 from ._logs_gnss import read_gpx as read_gpx, read_nmea as read_nmea
+from ._logs_ulog import FlightLog as FlightLog, read_ulog as read_ulog
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
     AbstractRotation as AbstractRotation,

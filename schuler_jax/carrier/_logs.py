@@ -11,8 +11,9 @@ void fixes) it lists in the log's `skipped` report, and it warns once with
 that report (`SkippedLinesWarning`) unless only comments and blank lines were
 passed over; `strict=True` refuses them instead.
 
-GPX and NMEA use the parsers `gpxpy` and `pynmea2`, the optional extra
-`pip install schuler-jax[logs]`; CSV needs nothing beyond the standard library.
+GPX and ULog use the parsers `gpxpy` and `pyulog`, the optional extra
+`pip install schuler-jax[logs]`; CSV and NMEA 0183 need nothing beyond the
+standard library.
 """
 
 import csv
