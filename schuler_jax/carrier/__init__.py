@@ -44,10 +44,13 @@ from ._imu import (
 from ._logs import (
     DEFAULT_COLUMNS as DEFAULT_COLUMNS,
     LogFormatError as LogFormatError,
+    SkippedLines as SkippedLines,
+    SkippedLinesWarning as SkippedLinesWarning,
     VoyageLog as VoyageLog,
     read_csv as read_csv,
 )
 from ._logs_gnss import read_gpx as read_gpx, read_nmea as read_nmea
+from ._logs_ulog import FlightLog as FlightLog, read_ulog as read_ulog
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
     AbstractRotation as AbstractRotation,
