@@ -102,7 +102,6 @@ nav:
       - api/earth.md
       - api/motions.md
       - api/perturbations.md
-      - api/recorded.md
   - api/spectra.md
   - Gyro-pendulum:
       - api/design.md
@@ -116,6 +115,7 @@ nav:
       - api/optimisation.md
       - api/studies.md
       - api/robust.md
+  - api/voyage.md
   - api/freefall.md
   - api/plotting.md
   - api/float64.md

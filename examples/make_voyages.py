@@ -69,7 +69,7 @@ def write_truth(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._smoothing import earth_relative_kinematics
+    from schuler_jax.voyage import earth_relative_kinematics
 
     course = truth_course()
     ts = jnp.arange(0.0, DURATION + 1.0)
@@ -114,7 +114,7 @@ def write_imu(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._imu import specific_force
+    from schuler_jax.voyage import specific_force
 
     course = truth_course()
     ts = jnp.arange(0.0, IMU_SPAN + 1.0)

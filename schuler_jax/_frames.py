@@ -1,6 +1,8 @@
 """Frames on the sphere and complex helpers, written once: geocentric unit
-vectors, East/North axes, rotation about the polar axis, latitude/longitude of a
-direction, $e^{i\\phi}$ and real -> complex128 (strict dtype promotion).
+vectors, the exponential map along great circles (courses, perturbations and
+the smoothed tracks of `voyage/` use it), East/North axes, rotation about the
+polar axis, latitude/longitude of a direction, $e^{i\\phi}$ and real ->
+complex128 (strict dtype promotion).
 """
 
 import jax
@@ -13,6 +15,30 @@ def geocentric_unit(lat: Scalar, lon: Scalar) -> Vector3:
     """Unit radial vector n at latitude/longitude [rad] in Earth-fixed axes."""
     cl = jnp.cos(lat)
     return jnp.stack([cl * jnp.cos(lon), cl * jnp.sin(lon), jnp.sin(lat)])
+
+
+def _cos_sinc_sqrt(u: Scalar) -> tuple[Scalar, Scalar]:
+    """$\\cos\\sqrt u$ and $\\sin\\sqrt u/\\sqrt u$, smooth (and differentiable) at u = 0."""
+    small = u < 1e-2
+    r = jnp.sqrt(jnp.where(small, 1.0, u))
+    # Taylor series to u^5: the next term is < 3e-21 for u < 1e-2.
+    us = jnp.where(small, u, 0.0)
+    c_small = 1 - us / 2 + us**2 / 24 - us**3 / 720 + us**4 / 40320 - us**5 / 3628800
+    s_small = (
+        1 - us / 6 + us**2 / 120 - us**3 / 5040 + us**4 / 362880 - us**5 / 39916800
+    )
+    return (
+        jnp.where(small, c_small, jnp.cos(r)),
+        jnp.where(small, s_small, jnp.sin(r) / r),
+    )
+
+
+def exp_map(n0: Vector3, tangent: Vector3, radius: Scalar) -> Vector3:
+    """Unit vector reached from `n0` along the great circle of `tangent` [m]
+    (tangent at n0) for a distance |tangent| on a sphere of `radius` [m]."""
+    u = jnp.sum(tangent**2) / radius**2
+    c, sc = _cos_sinc_sqrt(u)
+    return c * n0 + sc * tangent / radius
 
 
 def east_north(lon: Scalar, lat: Scalar) -> tuple[Vector3, Vector3]:

@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from schuler_jax.carrier import (
+from schuler_jax.voyage import (
     LogFormatError,
     VoyageLog,
     read_csv,

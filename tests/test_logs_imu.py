@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax.carrier import (
+from schuler_jax.voyage import (
     LogFormatError,
     SmoothedTrack,
     SpecificForceReplay,

@@ -208,7 +208,7 @@ def test_truth_file_is_the_true_track():
     `Course` of examples/make_voyages.py before rounding)."""
     truth = np.loadtxt(os.path.join(VOYAGES, "truth.csv"), delimiter=",", skiprows=1)
     spline = sj.read_csv(os.path.join(VOYAGES, "truth.csv")).recorded_track()
-    kin = jax.jit(jax.vmap(sj.carrier.earth_relative_kinematics, in_axes=(None, 0)))
+    kin = jax.jit(jax.vmap(sj.voyage.earth_relative_kinematics, in_axes=(None, 0)))
     got = np.asarray(kin(spline, jnp.asarray(truth[:, 0])))[:, :, :2]
     assert np.abs(got[:, 0] - truth[:, 3:5]).max() < 1e-3  # m/s
     # < 1e-3 m/s^2: the file's 0.1 mm rounding, differentiated twice; ten

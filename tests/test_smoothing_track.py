@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import schuler_jax as sj
-from schuler_jax.carrier import (
+from schuler_jax.voyage import (
     ImplausibleAccelerationWarning,
     SmoothedTrack,
     check_acceleration,

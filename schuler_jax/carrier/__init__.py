@@ -1,6 +1,8 @@
 """The carrier: the rotating Earth, motions of the suspension point on it
-(courses, perturbations, recorded tracks) and the disturbance spectra that
-drive them. Data flows one way: carrier -> gyro models -> design.
+(courses, perturbations, the spline through recorded samples) and the
+disturbance spectra that drive them. Data flows one way: carrier -> gyro
+models -> design, and carrier -> gyro -> voyage (the logs and the motions
+rebuilt from them).
 """
 
 from .._frames import (
@@ -34,20 +36,6 @@ from ._earth import (
     Earth as Earth,
     default_earth as default_earth,
 )
-from ._imu import (
-    SpecificForceLog as SpecificForceLog,
-    SpecificForceReplay as SpecificForceReplay,
-    body_to_level as body_to_level,
-    read_specific_force as read_specific_force,
-    specific_force as specific_force,
-)
-from ._logs import (
-    DEFAULT_COLUMNS as DEFAULT_COLUMNS,
-    LogFormatError as LogFormatError,
-    VoyageLog as VoyageLog,
-    read_csv as read_csv,
-)
-from ._logs_gnss import read_gpx as read_gpx, read_nmea as read_nmea
 from ._perturbations import (
     AbstractPerturbation as AbstractPerturbation,
     AbstractRotation as AbstractRotation,
@@ -60,15 +48,9 @@ from ._perturbations import (
     Vibration as Vibration,
     ship_scenario as ship_scenario,
 )
-from ._plausibility import (
-    ImplausibleAccelerationWarning as ImplausibleAccelerationWarning,
-    check_acceleration as check_acceleration,
-    earth_relative_kinematics as earth_relative_kinematics,
-)
 from ._recorded import (
     RecordedTrack as RecordedTrack,
 )
-from ._smoothing import SmoothedTrack as SmoothedTrack
 from ._spectrum import (
     AbstractBand as AbstractBand,
     AbstractSpectrum as AbstractSpectrum,
@@ -83,9 +65,4 @@ from ._spectrum import (
     frequency_grid as frequency_grid,
     realise as realise,
     realise_lines as realise_lines,
-)
-from ._white_jerk import (
-    DEFAULT_JERK_GRID as DEFAULT_JERK_GRID,
-    WhiteJerkSmoothing as WhiteJerkSmoothing,
-    white_jerk_smoother as white_jerk_smoother,
 )

@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 
 from .._custom_types import Array, Scalar, ScalarLike, Vector3
-from .._frames import east_north, geocentric_unit, rot_z
+from .._frames import east_north, exp_map, geocentric_unit, rot_z
 from .._validate import check, finite, positive
 from ._base import (
     AbstractEarthFixedMotion,
@@ -17,30 +17,6 @@ from ._base import (
     is_zero,
 )
 from ._earth import Earth, default_earth
-
-
-def _cos_sinc_sqrt(u: Scalar) -> tuple[Scalar, Scalar]:
-    """$\\cos\\sqrt u$ and $\\sin\\sqrt u/\\sqrt u$, smooth (and differentiable) at u = 0."""
-    small = u < 1e-2
-    r = jnp.sqrt(jnp.where(small, 1.0, u))
-    # Taylor series to u^5: the next term is < 3e-21 for u < 1e-2.
-    us = jnp.where(small, u, 0.0)
-    c_small = 1 - us / 2 + us**2 / 24 - us**3 / 720 + us**4 / 40320 - us**5 / 3628800
-    s_small = (
-        1 - us / 6 + us**2 / 120 - us**3 / 5040 + us**4 / 362880 - us**5 / 39916800
-    )
-    return (
-        jnp.where(small, c_small, jnp.cos(r)),
-        jnp.where(small, s_small, jnp.sin(r) / r),
-    )
-
-
-def _exp_map(n0: Vector3, tangent: Vector3, radius: Scalar) -> Vector3:
-    """Unit vector reached from `n0` along the great circle of `tangent` [m]
-    (tangent at n0) for a distance |tangent| on a sphere of `radius` [m]."""
-    u = jnp.sum(tangent**2) / radius**2
-    c, sc = _cos_sinc_sqrt(u)
-    return c * n0 + sc * tangent / radius
 
 
 def _smoothstep(x):
@@ -332,7 +308,7 @@ class Course(AbstractMotion):
     def _n_fixed(self, t):
         n0, e0, u0 = self._frame0()
         p = self.planar(t)
-        return _exp_map(n0, p[0] * e0 + p[1] * u0, self.earth.R)
+        return exp_map(n0, p[0] * e0 + p[1] * u0, self.earth.R)
 
     def position(self, t: ScalarLike) -> Vector3:
         t = jnp.asarray(t, dtype=float)
@@ -349,7 +325,7 @@ class Course(AbstractMotion):
         chi = self.heading_at(t)
         # The image of the planar heading under the map's differential.
         _, f = jax.jvp(
-            lambda q: _exp_map(n0, q[0] * e0 + q[1] * u0, self.earth.R),
+            lambda q: exp_map(n0, q[0] * e0 + q[1] * u0, self.earth.R),
             (p,),
             (jnp.stack([jnp.sin(chi), jnp.cos(chi)]),),
         )

@@ -15,10 +15,10 @@ import numpy as np
 from jaxtyping import Array
 
 from .._custom_types import Scalar, ScalarLike, Vector3
-from .._frames import east_north, geocentric_unit, latlon, wrap
+from .._frames import east_north, exp_map, geocentric_unit, latlon, wrap
 from .._validate import as_float, as_scalar, check
 from ._base import AbstractEarthFixedMotion, AbstractMotion, AtRest, is_zero
-from ._courses import Course, SpeedChange, Turn, _exp_map
+from ._courses import Course, SpeedChange, Turn
 from ._earth import Earth
 from ._spectrum import MultiSine
 
@@ -451,7 +451,7 @@ class Composite(AbstractMotion):
         east, north = east_north(lon_in, lat)
         body, geo = self._offsets(t)
         tangent = body[0] * fwd + body[1] * left + geo[0] * east + geo[1] * north
-        return (r + body[2] + geo[2]) * _exp_map(nc, tangent, r)
+        return (r + body[2] + geo[2]) * exp_map(nc, tangent, r)
 
     def forward(self, t: ScalarLike) -> Vector3:
         return self.carrier.forward(t)

@@ -1,7 +1,6 @@
 """Design: frequency- and time-domain objectives behind one interface, design
-spaces, the optax optimisation loop, vectorised parameter studies, replays along
-recorded voyages, the constraints of parameter fields, and atomic writers of
-results.
+spaces, the optax optimisation loop, vectorised parameter studies, the
+constraints of parameter fields, and atomic writers of results.
 """
 
 from .._constraints import Constraint as Constraint, constraints_of as constraints_of
@@ -39,7 +38,6 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )
-from ._replay import replay as replay
 from ._robust import (
     NormalTolerance as NormalTolerance,
     OperatingRange as OperatingRange,

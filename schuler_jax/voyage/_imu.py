@@ -23,8 +23,7 @@ from scipy.interpolate import make_interp_spline
 from .._custom_types import Array, ScalarLike, Vector3
 from .._frames import east_north, latlon
 from .._x64 import ensure_x64
-from ._base import AbstractMotion
-from ._earth import Earth
+from ..carrier import AbstractMotion, Earth
 from ._logs import LogFormatError, _check_times, _read_table, _seconds
 
 # Standard gravity (CGPM 1901), for logs in units of g.

@@ -53,14 +53,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._x64 import ensure_x64
-from ..carrier import (
-    AbstractMotion,
-    RecordedTrack,
-    SmoothedTrack,
-    SpecificForceReplay,
-    earth_relative_kinematics,
-)
+from ..carrier import AbstractMotion, RecordedTrack
 from ..gyro import FastGyro, GyroPendulum, modes, simulate_linear, simulate_nonlinear
+from ._imu import SpecificForceReplay
+from ._plausibility import earth_relative_kinematics
+from ._smoothing import SmoothedTrack
 
 MODELS = ("linear", "nonlinear")
 _UNCERTAINTY = (

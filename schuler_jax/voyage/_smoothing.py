@@ -63,11 +63,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, ScalarLike, Vector3
-from .._frames import east_north, geocentric_unit, latlon, rot_z
+from .._frames import east_north, exp_map, geocentric_unit, latlon, rot_z
 from .._x64 import ensure_x64
-from ._base import AbstractEarthFixedMotion, AbstractMotion
-from ._courses import _exp_map
-from ._earth import Earth, default_earth
+from ..carrier import AbstractEarthFixedMotion, AbstractMotion, Earth, default_earth
 from ._host_checks import _host, _in_range, _positive_scalar
 from ._white_jerk import (
     DEFAULT_JERK_GRID,
@@ -91,7 +89,7 @@ def _origin_axes(lat0, lon0):
 
 def _log_map(n0, e0, u0, n, radius):
     """Azimuthal-equidistant (East, North) [m] of the unit vector `n` about
-    `n0`: the inverse of `_exp_map` (arc length along the great circle)."""
+    `n0`: the inverse of `exp_map` (arc length along the great circle)."""
     c = jnp.dot(n, n0)
     s_vec = n - c * n0
     s2 = jnp.sum(s_vec**2)
@@ -471,7 +469,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     def _geo(self, q):
         n0, e0, u0 = _origin_axes(self.origin[0], self.origin[1])
         R = self.earth.R
-        return (R + q[2]) * _exp_map(n0, q[0] * e0 + q[1] * u0, R)
+        return (R + q[2]) * exp_map(n0, q[0] * e0 + q[1] * u0, R)
 
     def _fixed(self, t):
         """Earth-fixed $p$, $\\dot p$, $\\ddot p$ [m, m/s, m/s^2]: the plane

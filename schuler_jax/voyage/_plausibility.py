@@ -11,10 +11,9 @@ import numpy as np
 
 from .._custom_types import Array, ScalarLike
 from .._frames import east_north, latlon, rot_z
-from ._base import AbstractMotion
+from ..carrier import AbstractMotion, RecordedTrack
 from ._host_checks import _host, _positive_scalar
 from ._logs import VoyageLog
-from ._recorded import RecordedTrack
 
 
 class ImplausibleAccelerationWarning(UserWarning):

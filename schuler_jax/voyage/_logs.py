@@ -22,6 +22,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..carrier import RecordedTrack
+
 _UTC = dt.UTC
 
 # Unit conversions to the SI value of a field (lat/lon/course to degrees, the
@@ -182,8 +184,6 @@ class VoyageLog:
         """The exact interpolation of these fixes, `RecordedTrack` (a natural
         cubic spline through every sample: for clean, simulated data only;
         see `check_acceleration`)."""
-        from ._recorded import RecordedTrack
-
         return RecordedTrack(self.times, self.lat, self.lon, self.height, earth)
 
 
