@@ -43,9 +43,10 @@ acceleration wander at the smoother's cut-off frequency, which for a
 Butterworth-like order-6 smoother is 5 times the noise variance, so for smooth
 tracks it is ~2.4 times too wide.
 
-The arrays are computed once, on the host, when the motion is built; the
-motion itself is an equinox Module whose evaluation jits, vmaps and
-differentiates like any other.
+The arrays are computed once, on the host, when the motion is built, by
+the estimation (`_checked_fixes`, `_horizontal_problem`, `_smooth_fixes`);
+the motion itself, `SmoothedTrack`, is the thin result: an equinox Module of
+those arrays whose evaluation jits, vmaps and differentiates like any other.
 
 ??? cite "References"
 
@@ -56,6 +57,7 @@ differentiates like any other.
 """
 
 import math
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -116,6 +118,254 @@ def _to_plane(lat, lon, lat0, lon0, radius):
 
 
 # --------------------------------------------------------------------------
+# The estimation: checked fixes -> smoothed states and their error model
+# --------------------------------------------------------------------------
+
+
+class _Fixes(NamedTuple):
+    """The fixes and their noise, checked on the host (NumPy), in the units of
+    the arguments ([s], [deg], [m], [m/s]); `sigma` and `height_sigma` one
+    per fix [m], `grid` sorted [m^2/s^5]."""
+
+    times: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    height: np.ndarray | None
+    speed: np.ndarray | None
+    course: np.ndarray | None
+    sigma: np.ndarray
+    height_sigma: np.ndarray
+    speed_sigma: float
+    course_sigma: float
+    grid: np.ndarray
+
+
+def _checked_fixes(
+    times,
+    lat,
+    lon,
+    height,
+    speed,
+    course,
+    sigma,
+    hdop,
+    uere,
+    height_sigma,
+    speed_sigma,
+    course_sigma,
+    jerk_psd,
+    vertical_jerk_psd,
+    jerk_grid,
+) -> _Fixes:
+    """The arguments of `SmoothedTrack`, checked in the order they are listed
+    (the first bad one raises `ValueError` naming it and its first bad index)."""
+    times = _host("times", times)
+    if times.ndim != 1 or times.shape[0] < 3:
+        raise ValueError(f"`times` must be 1-d with >= 3 fixes, got {times.shape}.")
+    K = times.shape[0]
+    _in_range("times", times, lambda a: np.ones_like(a, bool), "real [s]")
+    if not np.all(np.diff(times) > 0):
+        i = int(np.argmax(np.diff(times) <= 0)) + 1
+        raise ValueError(
+            f"`times` must be strictly increasing; times[{i}] = {times[i]!r} "
+            f"follows {times[i - 1]!r}."
+        )
+    lat = _in_range(
+        "lat",
+        _host("lat", lat, (K,)),
+        lambda a: np.abs(a) <= 90,
+        "in [-90, 90] deg",
+    )
+    lon = _in_range("lon", _host("lon", lon, (K,)), np.isfinite, "real [deg]")
+    height = _host("height", height, (K,), allow_none=True)
+    if height is not None:
+        _in_range("height", height, np.isfinite, "real [m]")
+    speed = _host("speed", speed, (K,), allow_none=True)
+    course = _host("course", course, (K,), allow_none=True)
+    if (speed is None) != (course is None):
+        raise ValueError("`speed` and `course` go together: give both or neither.")
+    if speed is not None:
+        _in_range("speed", speed, lambda a: a >= 0, ">= 0 m/s")
+        _in_range("course", course, np.isfinite, "real [deg]")
+    if sigma is None:
+        if hdop is None:
+            raise ValueError(
+                "`sigma` (position noise per axis [m]) is needed when there is "
+                "no `hdop` to derive it from."
+            )
+        hdop = _in_range("hdop", _host("hdop", hdop, (K,)), lambda a: a > 0, "> 0")
+        sig = hdop * _positive_scalar("uere", uere, "m") / math.sqrt(2.0)
+    else:
+        sig = np.broadcast_to(_host("sigma", sigma), (K,)).astype(np.float64)
+        _in_range("sigma", sig, lambda a: a > 0, "> 0 m")
+    if height_sigma is None:
+        hsig = 2.0 * sig
+    else:
+        hsig = np.broadcast_to(_host("height_sigma", height_sigma), (K,))
+        _in_range("height_sigma", hsig, lambda a: a > 0, "> 0 m")
+    speed_sigma = _positive_scalar("speed_sigma", speed_sigma, "m/s")
+    course_sigma = _positive_scalar("course_sigma", course_sigma, "deg")
+    for name, q in (
+        ("jerk_psd", jerk_psd),
+        ("vertical_jerk_psd", vertical_jerk_psd),
+    ):
+        if q is not None:
+            _positive_scalar(name, q, "m^2/s^5")
+    grid = DEFAULT_JERK_GRID if jerk_grid is None else _host("jerk_grid", jerk_grid)
+    if grid.ndim != 1 or grid.shape[0] < 3:
+        raise ValueError(f"`jerk_grid` must be 1-d with >= 3 values, got {grid.shape}.")
+    _in_range("jerk_grid", grid, lambda a: a > 0, "> 0 m^2/s^5")
+    return _Fixes(
+        times,
+        lat,
+        lon,
+        height,
+        speed,
+        course,
+        sig,
+        hsig,
+        speed_sigma,
+        course_sigma,
+        np.sort(grid),
+    )
+
+
+def _horizontal_problem(fixes: _Fixes, xy, jac, use_velocity: bool) -> _Problem:
+    """The horizontal axes' measurements: plane positions (E, N) with
+    covariance `sigma`^2 I, and, with `use_velocity` and a logged speed and
+    course, the velocity they give, turned into the plane's axes by the map's
+    differential `jac` (module docstring). State (E, vE, aE, N, vN, aN)."""
+    K = fixes.times.shape[0]
+    H = _horizontal_observation(2)
+    z = xy
+    R = fixes.sigma[:, None, None] ** 2 * np.eye(2)
+    if fixes.speed is not None and use_velocity:
+        assert fixes.course is not None  # given together with `speed` (checked)
+        speed = fixes.speed
+        c = np.deg2rad(fixes.course)
+        along = np.stack([np.sin(c), np.cos(c)], axis=1)
+        cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
+        s_cross = speed * np.deg2rad(fixes.course_sigma)
+        Rv = fixes.speed_sigma**2 * np.eye(2) + s_cross[:, None, None] ** 2 * (
+            cross[:, :, None] * cross[:, None, :]
+        )
+        v_plane = np.einsum("kij,kj->ki", jac, speed[:, None] * along)
+        Rv = jac @ Rv @ jac.transpose(0, 2, 1)
+        H = _horizontal_observation(4)
+        z = np.concatenate([z, v_plane], axis=1)
+        Rfull = np.zeros((K, 4, 4))
+        Rfull[:, :2, :2], Rfull[:, 2:, 2:] = R, Rv
+        R = Rfull
+    return _Problem(fixes.times, z, R, H, 2)
+
+
+class _Smoothing(NamedTuple):
+    """What the estimation gives: the fields of a `SmoothedTrack`."""
+
+    times: Array
+    states: Array
+    origin: Array
+    jerk_psd: Array
+    acceleration_sigma: Array
+    posterior_acceleration_sigma: Array
+    state_bias: Array
+    horizontal_noise_cov: Array
+    vertical_noise_cov: Array | None
+    earth: Earth
+
+
+def _smooth_fixes(
+    times,
+    lat,
+    lon,
+    height=None,
+    speed=None,
+    course=None,
+    *,
+    sigma=None,
+    hdop=None,
+    uere: float = 4.0,
+    height_sigma=None,
+    speed_sigma: float = 0.1,
+    course_sigma: float = 1.0,
+    use_velocity: bool = True,
+    jerk_psd: float | None = None,
+    vertical_jerk_psd: float | None = None,
+    jerk_grid=None,
+    earth: Earth | None = None,
+) -> _Smoothing:
+    """The smoother's estimation (module docstring; the arguments of
+    `SmoothedTrack`): the fixes on the plane about the first one, the
+    horizontal axes and the height smoothed apart (each with its jerk density,
+    given or of maximum likelihood), and the error model of the result."""
+    ensure_x64()
+    fixes = _checked_fixes(
+        times,
+        lat,
+        lon,
+        height,
+        speed,
+        course,
+        sigma,
+        hdop,
+        uere,
+        height_sigma,
+        speed_sigma,
+        course_sigma,
+        jerk_psd,
+        vertical_jerk_psd,
+        jerk_grid,
+    )
+    earth = default_earth(earth)
+    times, height, grid = fixes.times, fixes.height, fixes.grid
+    K = times.shape[0]
+    lat_r = np.deg2rad(fixes.lat)
+    lon_r = np.deg2rad(np.unwrap(fixes.lon, period=360.0))
+    xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], float(earth.R))
+    horizontal = _horizontal_problem(fixes, xy, jac, use_velocity)
+    qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, jerk_psd, grid, "horizontal")
+
+    # Rows: plane East, North, Up; columns: position, velocity, acceleration.
+    states = np.zeros((K, 3, 3))
+    states[:, 0, :], states[:, 1, :] = xh[:, 0:3], xh[:, 3:6]
+    bias = np.zeros((K, 3, 3))
+    bias[:, 0, :], bias[:, 1, :] = bh[:, 0:3], bh[:, 3:6]
+    Rv_height = None
+    acc_sd = np.zeros((K, 3))
+    post_sd = np.zeros((K, 3))
+    for axis, j in ((0, 2), (1, 5)):
+        acc_sd[:, axis] = np.sqrt(Snh[:, j, j] + bh[:, j] ** 2)
+        post_sd[:, axis] = np.sqrt(Ph[:, j, j])
+    qv = 0.0
+    if height is not None:
+        vertical = _Problem(
+            times,
+            height[:, None],
+            fixes.height_sigma[:, None, None] ** 2,
+            np.eye(1, 3),
+            1,
+        )
+        qv, xv, Pv, Snv, bv = _smoothed_axes(
+            vertical, vertical_jerk_psd, grid, "vertical"
+        )
+        states[:, 2, :] = xv
+        bias[:, 2, :] = bv
+        Rv_height = vertical.R
+        acc_sd[:, 2] = np.sqrt(Snv[:, 2, 2] + bv[:, 2] ** 2)
+        post_sd[:, 2] = np.sqrt(Pv[:, 2, 2])
+
+    return _Smoothing(
+        times=jnp.asarray(times),
+        states=jnp.asarray(states),
+        origin=jnp.asarray([lat_r[0], lon_r[0]]),
+        jerk_psd=jnp.asarray([qh, qv]),
+        acceleration_sigma=jnp.asarray(acc_sd),
+        posterior_acceleration_sigma=jnp.asarray(post_sd),
+        state_bias=jnp.asarray(bias),
+        horizontal_noise_cov=jnp.asarray(horizontal.R),
+        vertical_noise_cov=None if Rv_height is None else jnp.asarray(Rv_height),
+        earth=earth,
+    )
 
 
 # --------------------------------------------------------------------------
@@ -165,6 +415,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     - `speed`, `course`: speed [m/s] (>= 0) and course over ground [deg,
         clockwise from North] at the fixes, both or neither; used as
         measurements if `use_velocity`.
+
+    Keyword-only, the options of the estimation:
+
     - `sigma`: position noise per horizontal axis [m], > 0, a scalar or one
         per fix; if None, $\\mathrm{hdop}\\cdot\\mathrm{uere}/\\sqrt 2$.
     - `hdop`: horizontal dilution of precision per fix [-] (used if `sigma`
@@ -197,7 +450,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     (plane positions [m^2], then velocities [m^2/s^2] where speed and course
     were used, m = 4; else m = 2), from which `noise_samples` draws.
 
-    Build it outside `jit` (it smooths concrete data); evaluate it anywhere.
+    Build it outside `jit`: the estimation (`_smooth_fixes`, this module)
+    smooths concrete data once, on the host; the track holds only its
+    result, and evaluates anywhere.
     """
 
     times: Array
@@ -212,149 +467,13 @@ class SmoothedTrack(AbstractEarthFixedMotion):
     earth: Earth
 
     def __init__(
-        self,
-        times,
-        lat,
-        lon,
-        height=None,
-        speed=None,
-        course=None,
-        *,
-        sigma=None,
-        hdop=None,
-        uere: float = 4.0,
-        height_sigma=None,
-        speed_sigma: float = 0.1,
-        course_sigma: float = 1.0,
-        use_velocity: bool = True,
-        jerk_psd: float | None = None,
-        vertical_jerk_psd: float | None = None,
-        jerk_grid=None,
-        earth: Earth | None = None,
+        self, times, lat, lon, height=None, speed=None, course=None, **options
     ):
-        ensure_x64()
-        times = _host("times", times)
-        if times.ndim != 1 or times.shape[0] < 3:
-            raise ValueError(f"`times` must be 1-d with >= 3 fixes, got {times.shape}.")
-        K = times.shape[0]
-        _in_range("times", times, lambda a: np.ones_like(a, bool), "real [s]")
-        if not np.all(np.diff(times) > 0):
-            i = int(np.argmax(np.diff(times) <= 0)) + 1
-            raise ValueError(
-                f"`times` must be strictly increasing; times[{i}] = {times[i]!r} "
-                f"follows {times[i - 1]!r}."
-            )
-        lat = _in_range(
-            "lat",
-            _host("lat", lat, (K,)),
-            lambda a: np.abs(a) <= 90,
-            "in [-90, 90] deg",
-        )
-        lon = _in_range("lon", _host("lon", lon, (K,)), np.isfinite, "real [deg]")
-        height = _host("height", height, (K,), allow_none=True)
-        if height is not None:
-            _in_range("height", height, np.isfinite, "real [m]")
-        speed = _host("speed", speed, (K,), allow_none=True)
-        course = _host("course", course, (K,), allow_none=True)
-        if (speed is None) != (course is None):
-            raise ValueError("`speed` and `course` go together: give both or neither.")
-        if speed is not None:
-            _in_range("speed", speed, lambda a: a >= 0, ">= 0 m/s")
-            _in_range("course", course, np.isfinite, "real [deg]")
-        if sigma is None:
-            if hdop is None:
-                raise ValueError(
-                    "`sigma` (position noise per axis [m]) is needed when there is "
-                    "no `hdop` to derive it from."
-                )
-            hdop = _in_range("hdop", _host("hdop", hdop, (K,)), lambda a: a > 0, "> 0")
-            sig = hdop * _positive_scalar("uere", uere, "m") / math.sqrt(2.0)
-        else:
-            sig = np.broadcast_to(_host("sigma", sigma), (K,)).astype(np.float64)
-            _in_range("sigma", sig, lambda a: a > 0, "> 0 m")
-        if height_sigma is None:
-            hsig = 2.0 * sig
-        else:
-            hsig = np.broadcast_to(_host("height_sigma", height_sigma), (K,))
-            _in_range("height_sigma", hsig, lambda a: a > 0, "> 0 m")
-        speed_sigma = _positive_scalar("speed_sigma", speed_sigma, "m/s")
-        course_sigma = _positive_scalar("course_sigma", course_sigma, "deg")
-        for name, q in (
-            ("jerk_psd", jerk_psd),
-            ("vertical_jerk_psd", vertical_jerk_psd),
-        ):
-            if q is not None:
-                _positive_scalar(name, q, "m^2/s^5")
-        grid = DEFAULT_JERK_GRID if jerk_grid is None else _host("jerk_grid", jerk_grid)
-        if grid.ndim != 1 or grid.shape[0] < 3:
-            raise ValueError(
-                f"`jerk_grid` must be 1-d with >= 3 values, got {grid.shape}."
-            )
-        _in_range("jerk_grid", grid, lambda a: a > 0, "> 0 m^2/s^5")
-        grid = np.sort(grid)
-        self.earth = default_earth(earth)
-        radius = float(self.earth.R)
-
-        lat_r = np.deg2rad(lat)
-        lon_r = np.deg2rad(np.unwrap(lon, period=360.0))
-        xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], radius)
-
-        # Horizontal: state (E, vE, aE, N, vN, aN).
-        H = _horizontal_observation(2)
-        z = xy
-        R = sig[:, None, None] ** 2 * np.eye(2)
-        if speed is not None and use_velocity:
-            assert course is not None  # given together with `speed` (checked above)
-            c = np.deg2rad(course)
-            along = np.stack([np.sin(c), np.cos(c)], axis=1)
-            cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
-            s_cross = speed * np.deg2rad(course_sigma)
-            Rv = speed_sigma**2 * np.eye(2) + s_cross[:, None, None] ** 2 * (
-                cross[:, :, None] * cross[:, None, :]
-            )
-            v_plane = np.einsum("kij,kj->ki", jac, speed[:, None] * along)
-            Rv = jac @ Rv @ jac.transpose(0, 2, 1)
-            H = _horizontal_observation(4)
-            z = np.concatenate([z, v_plane], axis=1)
-            Rfull = np.zeros((K, 4, 4))
-            Rfull[:, :2, :2], Rfull[:, 2:, 2:] = R, Rv
-            R = Rfull
-        horizontal = _Problem(times, z, R, H, 2)
-        qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, jerk_psd, grid, "horizontal")
-
-        states = np.zeros((K, 3, 3))
-        states[:, 0, :], states[:, 1, :] = xh[:, 0:3], xh[:, 3:6]
-        bias = np.zeros((K, 3, 3))
-        bias[:, 0, :], bias[:, 1, :] = bh[:, 0:3], bh[:, 3:6]
-        Rv_height = None
-        acc_sd = np.zeros((K, 3))
-        post_sd = np.zeros((K, 3))
-        for axis, j in ((0, 2), (1, 5)):
-            acc_sd[:, axis] = np.sqrt(Snh[:, j, j] + bh[:, j] ** 2)
-            post_sd[:, axis] = np.sqrt(Ph[:, j, j])
-        qv = 0.0
-        if height is not None:
-            vertical = _Problem(
-                times, height[:, None], hsig[:, None, None] ** 2, np.eye(1, 3), 1
-            )
-            qv, xv, Pv, Snv, bv = _smoothed_axes(
-                vertical, vertical_jerk_psd, grid, "vertical"
-            )
-            states[:, 2, :] = xv
-            bias[:, 2, :] = bv
-            Rv_height = vertical.R
-            acc_sd[:, 2] = np.sqrt(Snv[:, 2, 2] + bv[:, 2] ** 2)
-            post_sd[:, 2] = np.sqrt(Pv[:, 2, 2])
-
-        self.times = jnp.asarray(times)
-        self.states = jnp.asarray(states)
-        self.origin = jnp.asarray([lat_r[0], lon_r[0]])
-        self.jerk_psd = jnp.asarray([qh, qv])
-        self.acceleration_sigma = jnp.asarray(acc_sd)
-        self.posterior_acceleration_sigma = jnp.asarray(post_sd)
-        self.state_bias = jnp.asarray(bias)
-        self.horizontal_noise_cov = jnp.asarray(horizontal.R)
-        self.vertical_noise_cov = None if Rv_height is None else jnp.asarray(Rv_height)
+        # The estimation is a function of its own (`_smooth_fixes`, with the
+        # keyword arguments listed above); the track keeps its result.
+        fit = _smooth_fixes(times, lat, lon, height, speed, course, **options)
+        for name, value in fit._asdict().items():
+            setattr(self, name, value)
 
     @classmethod
     def from_log(cls, log, **kwargs) -> "SmoothedTrack":
