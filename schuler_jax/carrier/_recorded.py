@@ -107,5 +107,7 @@ class RecordedTrack(AbstractMotion):
             + jnp.where(moving, vn / sp, 1.0) * north
         )
 
-    def _psi_breakpoints(self) -> Array:
+    def breakpoints(self) -> Array:
+        """The samples [s]: the spline's acceleration is piecewise linear,
+        its jerk jumps at every sample (and `psi` integrates piece by piece)."""
         return self.times

@@ -273,7 +273,14 @@ class SpecificForceReplay(AbstractMotion):
     def forward(self, t: ScalarLike) -> Vector3:
         return self.track.forward(t)
 
+    def breakpoints(self) -> Array:
+        """The log's samples, where its spline's pieces meet, and the track's
+        breakpoints (its velocity is the track's) [s]."""
+        return jnp.concatenate([self.times, self.track.breakpoints()])
+
     def _psi_breakpoints(self) -> Array:
+        # The frame follows the track's position alone: its intervals, not
+        # the log's.
         return self.track._psi_breakpoints()
 
 

@@ -5,7 +5,8 @@ drives the linear model (17) (`simulate_linear`) and the nonlinear model (8)
 (`simulate_nonlinear`), both with the `FastGyro` solver, whose step is set by
 the carrier and not by the nutation. The reconstructed kinematics are C^2 with
 a jump of the jerk at every fix, so the adaptive steps are clipped to land on
-the fixes (`diffrax.ClipStepSizeController(step_ts=...)`): each step then sees
+the fixes (the motion's `breakpoints()`, as
+`diffrax.ClipStepSizeController(step_ts=...)`): each step then sees
 one polynomial piece, and the step-size controller never fights a kink. The
 embedded error estimate of `FastGyro` is pessimistic for (17): on the shipped
 voyage an absolute tolerance of 1e-12 takes 5.6 steps per fix, yet one step
@@ -65,17 +66,6 @@ _UNCERTAINTY = (
     "(D[track + noise draw] - D[track]), draws from SmoothedTrack.noise_samples; "
     "bias = D[track] - D[track - state_bias]; D the linear model (17)"
 )
-
-
-def _knots(track, motion) -> np.ndarray | None:
-    """Times where the replayed kinematics may have a kink (a recorded
-    track's fixes, an accelerometer log's samples)."""
-    knots = [
-        np.asarray(m.times)
-        for m in (track, motion)
-        if isinstance(m, RecordedTrack | SmoothedTrack | SpecificForceReplay)
-    ]
-    return np.unique(np.concatenate(knots)) if knots else None
 
 
 def _member(track, motion, delta):
@@ -252,9 +242,11 @@ def replay(
     say = progress if progress is not None else lambda line: None
     simulated = track if motion is None else motion
     controller = diffrax.PIDController(rtol=tolerances[0], atol=tolerances[1])
-    knots = _knots(track, motion)
-    inside = None if knots is None else knots[(knots > ts[0]) & (knots < ts[-1])]
-    if inside is not None and inside.size:
+    # The kinks of the replayed kinematics (a recorded track's fixes, an
+    # accelerometer log's samples, a course's ramps), sorted, once each.
+    knots = np.unique(np.asarray(simulated.breakpoints()))
+    inside = knots[(knots > ts[0]) & (knots < ts[-1])]
+    if inside.size:
         controller = diffrax.ClipStepSizeController(
             controller, step_ts=jnp.asarray(inside)
         )

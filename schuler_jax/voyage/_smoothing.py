@@ -615,7 +615,9 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         )
         return rot_z(self.earth.Omega * t, f)
 
-    def _psi_breakpoints(self) -> Array:
+    def breakpoints(self) -> Array:
+        """The fixes [s]: the quintic Hermite pieces meet with a continuous
+        acceleration, and a jump of the jerk at every fix."""
         return self.times
 
 
