@@ -34,15 +34,25 @@ def gauss_legendre(n: int, name: str = "n") -> tuple[np.ndarray, np.ndarray]:
     return _nodes(int(n))
 
 
+def panel_nodes(a, b, n: int):
+    """Nodes and weights of the `n`-point Gauss-Legendre rule on each panel
+    `[a[j], b[j]]`, both of shape `(panels, n)`, so that
+    $\\sum_j\\sum_i w_{ji} f(x_{ji}) \\approx \\sum_j \\int_{a_j}^{b_j} f$:
+    the motions' per-interval integrals, the closed form's panels, and (in
+    $\\ln\\omega$, `log_nodes`) the spectra's bands."""
+    x, wt = (jnp.asarray(v) for v in gauss_legendre(n))
+    half = 0.5 * (b - a)
+    nodes = (0.5 * (a + b))[:, None] + half[:, None] * x[None, :]
+    return nodes, half[:, None] * wt[None, :]
+
+
 def log_nodes(edges, n: int):
     """Angular frequencies w > 0 and weights (for dw) of the n-point
     Gauss-Legendre rule in ln w on each panel between consecutive `edges`
-    (ln w): the spectra's band integrals and the objectives' band transforms.
+    (ln w): the spectra's band integrals, their Cauchy transforms and the
+    response's pole-graded nodes.
     """
-    x, wt = (jnp.asarray(a) for a in gauss_legendre(n))
-    a, b = edges[:-1], edges[1:]
-    half = 0.5 * (b - a)
-    u = (0.5 * (a + b))[:, None] + half[:, None] * x[None, :]
+    u, q = panel_nodes(edges[:-1], edges[1:], n)
     w = jnp.exp(u)
     # dw = w d(ln w)
-    return w.ravel(), (half[:, None] * wt[None, :] * w).ravel()
+    return w.ravel(), (q * w).ravel()

@@ -35,7 +35,7 @@ from jax.custom_derivatives import SymbolicZero
 
 from .._custom_types import Array, Scalar, ScalarLike, Vector3
 from .._frames import cis, east_north, geocentric_unit, latlon, rot_z, wrap
-from .._quadrature import gauss_legendre
+from .._quadrature import panel_nodes
 from .._validate import as_scalar, check, finite
 from ._earth import Earth, default_earth
 
@@ -43,7 +43,6 @@ from ._earth import Earth, default_earth
 # development of a manoeuvring course). The integrands are analytic on each
 # interval and vary slowly (minutes), so 24 nodes is far beyond convergence.
 _GL_N = 24
-_GL_X, _GL_W = gauss_legendre(_GL_N)
 
 # Below this distance from the polar axis (as sin of colatitude) East/North are
 # undefined; quantities referring to them fail with a message instead of NaN.
@@ -57,12 +56,9 @@ def _segment_quadrature(integrand, edges, t):
     hi = jnp.maximum(0.0, t)
     cut = jnp.clip(jnp.sort(edges), lo, hi)
     e = jnp.concatenate([lo[None], cut, hi[None]])
-    a, b = e[:-1], e[1:]
-    half = 0.5 * (b - a)
-    nodes = (0.5 * (a + b))[:, None] + half[:, None] * jnp.asarray(_GL_X)[None, :]
-    weights = (half[:, None] * jnp.asarray(_GL_W)[None, :]).ravel()
+    nodes, weights = panel_nodes(e[:-1], e[1:], _GL_N)
     values = jax.vmap(integrand)(nodes.ravel())
-    total = jnp.tensordot(weights, values, axes=1)
+    total = jnp.tensordot(weights.ravel(), values, axes=1)
     return jnp.where(t >= 0, total, -total)
 
 

@@ -27,6 +27,7 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec as P
 
 from .._custom_types import Scalar
+from .._quadrature import gauss_legendre
 from .._validate import as_scalar, check, is_concrete
 from .._x64 import ensure_x64
 from ..gyro import GyroPendulum
@@ -301,7 +302,7 @@ def _points(uncertainty: Uncertainty, method: str, n: int, seed: int, order: int
         if k == "normal":
             x, w = np.polynomial.hermite_e.hermegauss(order)
         else:
-            x, w = np.polynomial.legendre.leggauss(order)
+            x, w = gauss_legendre(order, "order")
         rules.append((x, w / w.sum()))
     xs = np.array(list(itertools.product(*[r[0] for r in rules])), dtype=np.float64)
     ws = np.array(
