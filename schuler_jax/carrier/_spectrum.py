@@ -20,6 +20,7 @@ many digits with tens of nodes per band.
 """
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -27,17 +28,26 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._custom_types import Array, Scalar, ScalarLike
-from .._quadrature import gauss_legendre, log_nodes as _log_nodes
+from .._quadrature import log_nodes as _log_nodes, panel_nodes
 from .._validate import as_float, check, finite, positive
+from ._cauchy import AnalyticPiece, CauchyParts, LinearTable, cauchy_transforms
 
 # Number of Gauss-Legendre nodes per panel used to normalise band shapes that
 # have no closed-form integral (JONSWAP); panels bracket the narrow peak.
 _NORM_NODES = 64
-
-
-def _gauss_legendre(n: int):
-    x, w = gauss_legendre(n)
-    return jnp.asarray(x), jnp.asarray(w)
+# The Cauchy transforms' panels (`_cauchy.py`). Log-normal bands: 8 equal
+# panels in ln w over +-7 standard deviations (the support of `_log_panels`);
+# half-width 0.875 s, so the continuation grows at most by
+# exp((2 * 0.875)^2 / 2) = 4.6 in a panel's region.
+_LOGNORMAL_PANELS = 8
+# JONSWAP panels in x = w / w_p over [0.4, 1000] (the support of
+# `WaveBand._log_panels`), graded towards the peak x = 1, an edge, where the
+# peak factor grows fastest off the axis.
+_WAVE_EDGES_LOW = (0.4, 0.55, 0.68, 0.77, 0.84, 0.89, 0.93, 0.965, 1.0)
+_WAVE_EDGES_HIGH = (
+    *(1.0, 1.03, 1.065, 1.1, 1.15, 1.21, 1.29, 1.4, 1.55, 1.8, 2.2, 3.0),
+    *(4.5, 7.5, 14.0, 30.0, 70.0, 170.0, 420.0, 1000.0),
+)
 
 
 def _amplitude(name: str, value, unit: str) -> Array:
@@ -50,12 +60,19 @@ class AbstractBand(eqx.Module):
     $p(\\omega)$ scaled to variance `rms**2`.
 
     Subclasses implement `shape` (one-sided, $\\int_0^\\infty p\\,d\\omega = 1$
-    [1/(rad/s)]) and `_log_panels` (ln-frequency panel edges that contain all
-    but a negligible fraction of the band's power, < 1e-8).
+    [1/(rad/s)]), `_log_panels` (ln-frequency panel edges that contain all
+    but a negligible fraction of the band's power, < 1e-8) and
+    `cauchy_parts`, and declare `analytic`.
     """
 
     rms: eqx.AbstractVar[Scalar]
     asymmetry: eqx.AbstractVar[Scalar]
+    # Whether the band's density continues analytically off the real axis,
+    # so that its Cauchy transform is exact to round-off however close a pole
+    # comes to the band. The response integrates a band without one (False)
+    # on nodes graded towards the poles instead (`pole_graded_nodes`); its
+    # `cauchy_parts` is never asked for.
+    analytic: eqx.AbstractClassVar[bool]
 
     @abc.abstractmethod
     def shape(self, w: Array) -> Array:
@@ -64,6 +81,17 @@ class AbstractBand(eqx.Module):
     @abc.abstractmethod
     def _log_panels(self) -> Array:
         """Panel edges in ln(w [rad/s])."""
+
+    @abc.abstractmethod
+    def cauchy_parts(self) -> CauchyParts:
+        """What the band's Cauchy transform $F_b(z) = \\int S_b(W)/(W -
+        z)\\,dW$ integrates (`_cauchy.py`): the analytic pieces of its
+        density ($h = S/(1 + \\alpha\\,\\mathrm{sign}W)$ as a function of
+        complex w, on panels in ln w) and/or a table linear on each interval.
+        `MixedSpectrum.cauchy_transforms` evaluates them; the response's exact
+        band mean squares need them at the design's poles. A band with
+        `analytic = False` is not asked (it may raise).
+        """
 
     def variance(self) -> Scalar:
         """Band variance $E|a|^2 = $ `rms**2` [(m/s^2)^2]."""
@@ -140,6 +168,20 @@ class LogNormalBand(AbstractBand):
         ln0 = jnp.log(2 * jnp.pi / self.period)
         return ln0 + self.width * jnp.asarray([-7.0, -2.5, -0.8, 0.8, 2.5, 7.0])
 
+    # One entire function of ln z: the shape's formula is its continuation.
+    analytic: ClassVar[bool] = True
+
+    def cauchy_parts(self):
+        w0 = 2 * jnp.pi / self.period
+        s = self.width
+        scale = 0.5 * self.rms**2 / (s * jnp.sqrt(2 * jnp.pi))
+        edges = jnp.log(w0) + s * jnp.linspace(-7.0, 7.0, _LOGNORMAL_PANELS + 1)
+
+        def h(w):
+            return scale * jnp.exp(-0.5 * (jnp.log(w / w0) / s) ** 2) / w
+
+        return CauchyParts(pieces=(AnalyticPiece(edges, h),))
+
 
 class WaveBand(AbstractBand):
     """Ship roll/pitch band with the JONSWAP wave-spectrum shape (Pierson-Moskowitz
@@ -199,9 +241,35 @@ class WaveBand(AbstractBand):
         return jnp.log(wp) + jnp.log(edges)
 
     def shape(self, w):
+        return self._raw(w) / self._norm()
+
+    def _norm(self):
         w_n, wt = _log_nodes(self._log_panels(), _NORM_NODES)
-        norm = jnp.sum(wt * self._raw(w_n))
-        return self._raw(w) / norm
+        return jnp.sum(wt * self._raw(w_n))
+
+    # Two analytic functions, below and above the peak (the width switches
+    # from 0.07 to 0.09 at w_p, a panel edge of both pieces).
+    analytic: ClassVar[bool] = True
+
+    def cauchy_parts(self):
+        wp = 2 * jnp.pi / self.peak_period
+        scale = 0.5 * self.rms**2 / (self._norm() * wp)
+        log_gamma = jnp.log(self.gamma)
+
+        def piece(sigma, edges_x):
+            def h(w):
+                # `_raw` with this piece's width, for real or complex w.
+                x = w / wp
+                peak = jnp.exp(-((x - 1) ** 2) / (2 * sigma**2))
+                x4 = 1 / (x * x) ** 2
+                return scale * 5 * x4 / x * jnp.exp(-1.25 * x4 + peak * log_gamma)
+
+            edges = jnp.log(wp) + jnp.log(jnp.asarray(edges_x))
+            return AnalyticPiece(edges, h)
+
+        return CauchyParts(
+            pieces=(piece(0.07, _WAVE_EDGES_LOW), piece(0.09, _WAVE_EDGES_HIGH))
+        )
 
 
 class TabulatedBand(AbstractBand):
@@ -258,14 +326,17 @@ class TabulatedBand(AbstractBand):
     def _log_panels(self):
         return jnp.log(self.omega)
 
+    # Linear on each table interval: its Cauchy integral is closed-form.
+    analytic: ClassVar[bool] = True
+
+    def cauchy_parts(self):
+        return CauchyParts(table=LinearTable(self.omega, self.density))
+
     def quadrature_nodes(self, n: int = 2) -> tuple[Array, Array]:
         # Per table interval in omega itself: the interpolant is linear there,
         # so 2 nodes are exact for the variance.
-        x, wt = _gauss_legendre(max(n, 2))
-        a, b = self.omega[:-1], self.omega[1:]
-        half = 0.5 * (b - a)
-        w = ((0.5 * (a + b))[:, None] + half[:, None] * x[None, :]).ravel()
-        ww = (half[:, None] * wt[None, :]).ravel()
+        nodes = panel_nodes(self.omega[:-1], self.omega[1:], max(n, 2))
+        w, ww = (v.ravel() for v in nodes)
         return jnp.concatenate([w, -w]), jnp.concatenate([ww, ww])
 
 
@@ -320,6 +391,17 @@ class MixedSpectrum(AbstractSpectrum):
 
     def quadrature_nodes(self, n: int = 32):
         return {k: b.quadrature_nodes(n) for k, b in self.bands.items()}
+
+    def cauchy_transforms(self, z: Array) -> dict[str, Array]:
+        """Each analytic band's Cauchy transform $F_b(z) = \\int S_b(W)/(W -
+        z)\\,dW$ at complex `z` of shape (P,), $\\Im z > 0$
+        [(m/s^2)^2/(rad/s)], from what the band declares (`cauchy_parts`),
+        exact to round-off however close `z` is to the band, all bands in one
+        evaluation (`_cauchy.py`). Bands that are not `analytic` are left out.
+
+        **Returns:** dict band name -> complex128 array of shape (P,).
+        """
+        return cauchy_transforms(self.bands, z)
 
     def scaled(self, **factors: ScalarLike) -> "MixedSpectrum":
         """A copy with named bands' rms multiplied by the given factors [-]."""

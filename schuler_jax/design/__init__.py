@@ -25,11 +25,6 @@ from ._metrics import (
 from ._objectives import (
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
-    band_mean_squares as band_mean_squares,
-    horizon_kernel as horizon_kernel,
-    horizon_mean_squares as horizon_mean_squares,
-    modal_coefficients as modal_coefficients,
-    velocity_error_mean_square as velocity_error_mean_square,
 )
 from ._optimise import (
     CheckpointError as CheckpointError,

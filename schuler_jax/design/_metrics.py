@@ -17,14 +17,15 @@ import jax.numpy as jnp
 
 from ..carrier import Earth
 from ..gyro import (
+    DEFAULT_HORIZON,
     GyroPendulum,
     NonlinearResults,
+    horizon_mean_squares,
     modes,
     simulate_linear,
     simulate_nonlinear,
 )
 from ._base import AbstractObjective
-from ._objectives import DEFAULT_HORIZON, horizon_mean_squares
 
 
 class Metric:

@@ -31,9 +31,8 @@ from .._custom_types import Scalar, ScalarLike
 from .._validate import positive
 from .._x64 import ensure_x64
 from ..carrier import Earth, default_earth
-from ..gyro import GyroPendulum, modes
+from ..gyro import DEFAULT_HORIZON, GyroPendulum, modes
 from ._base import AbstractObjective
-from ._objectives import DEFAULT_HORIZON
 
 
 def settling_mean_square(

@@ -8,7 +8,6 @@ real instruments in every one of them (physics.md, section 1b).
 from ._closed_forms import (
     Modes as Modes,
     Tuning as Tuning,
-    acceleration_brackets as acceleration_brackets,
     body_pendulum_period as body_pendulum_period,
     body_pendulum_stable as body_pendulum_stable,
     body_pendulum_tuning as body_pendulum_tuning,
@@ -64,6 +63,16 @@ from ._nonlinear import (
     SphereField as SphereField,
     forcing as forcing,
     simulate_nonlinear as simulate_nonlinear,
+)
+from ._response import (
+    DEFAULT_HORIZON as DEFAULT_HORIZON,
+    VELOCITY_ERROR as VELOCITY_ERROR,
+    acceleration_brackets as acceleration_brackets,
+    band_mean_squares as band_mean_squares,
+    horizon_kernel as horizon_kernel,
+    horizon_mean_squares as horizon_mean_squares,
+    modal_coefficients as modal_coefficients,
+    velocity_error_mean_square as velocity_error_mean_square,
 )
 from ._stepping import (
     ConstantStepsWithBreakpoints as ConstantStepsWithBreakpoints,

@@ -260,39 +260,6 @@ def complex_roots(
     return w1, w2
 
 
-def acceleration_brackets(
-    design: GyroPendulum, earth: Earth | None = None
-) -> tuple[Complex[Array, ""], Complex[Array, ""]]:
-    """The brackets of the two acceleration terms of (24), generalised to the
-    damped, erected, corrected instrument (physics.md 1b):
-    $B_\\nu = m z_M - A/R - i\\kappa/g + (1 - s)H_0/(R\\omega_\\nu)$ [kg m] with the
-    complex roots $\\omega_\\nu$ (`complex_roots`). Undamped and uncorrected,
-    Magnus's $m z_M - A/R + H_0/(R\\omega_\\nu)$, whose zero is the tuning
-    condition (25) (pole-zero cancellation). With damping or erection no real
-    $z_M$ makes a bracket vanish: the cancellation is no longer exact.
-
-    The acceleration terms of (24) are
-    $iB_\\nu/(A(\\omega_{\\nu'} - \\omega_\\nu))\\,e^{i\\omega_\\nu t}
-    \\int_0^t \\dot v\\,e^{-i\\omega_\\nu\\tau}d\\tau$.
-
-    **Returns:** `(B1, B2)`, complex128 [kg m].
-    """
-    check_arguments(design=design, earth=earth)
-    earth = default_earth(earth)
-    w1, w2 = complex_roots(design, earth)
-    R = earth.R
-    pend = jax.lax.complex(
-        design.m * design.z_M - design.A / R, -design.erection / earth.g
-    )
-    q = (1 - design.velocity_correction) * design.H0
-    R_c = jax.lax.complex(R, jnp.zeros_like(R))
-
-    def bracket(w):
-        return pend + cdiv(jax.lax.complex(q, jnp.zeros_like(q)), R_c * w)
-
-    return bracket(w1), bracket(w2)
-
-
 def fast_gyro_modes(design: GyroPendulum, earth: Earth | None = None) -> Modes:
     """The fast-gyro approximations $\\omega_1 \\approx H_0/A$,
     $\\omega_2 \\approx -k/H_0$, Magnus (1966), eq. (19), valid for
@@ -620,7 +587,7 @@ def tuning_residual(design: GyroPendulum, nu: int, earth: Earth | None = None):
     earth = default_earth(earth)
     md = modes(design.replace(damping=0.0, erection=0.0), earth)
     w = md.omega_nutation if nu == 1 else md.omega_precession
-    q = (1 - design.velocity_correction) * design.H0
+    q = design.uncorrected_H0
     return design.m * design.z_M - design.A / earth.R + q / (earth.R * w)
 
 
@@ -634,7 +601,6 @@ def _at_z(design: GyroPendulum, z_M) -> GyroPendulum:
 __all__ = [
     "Modes",
     "Tuning",
-    "acceleration_brackets",
     "complex_roots",
     "body_pendulum_period",
     "body_pendulum_stable",

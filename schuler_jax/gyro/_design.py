@@ -210,6 +210,13 @@ class GyroPendulum(eqx.Module):
         )
 
     @property
+    def uncorrected_H0(self):
+        """$(1 - s)H_0$ [kg m^2/s]: the part of the angular momentum whose
+        velocity term $i(1 - s)(H_0/R)v$ of (17) a corrector of gain $s$ leaves
+        (physics.md 1b); $H_0$ without a corrector."""
+        return (1 - self.velocity_correction) * self.H0
+
+    @property
     def undamped(self):
         """Whether the modes are Magnus's (no damping, no erection): then the
         roots of the characteristic equation are real (or a conjugate pair)."""

@@ -71,7 +71,7 @@ def transfer_function(
     sv = design.velocity_correction
     k = stiffness(design, earth)
     pend = design.m * design.z_M - A / R
-    qH = (1 - sv) * H0
+    qH = design.uncorrected_H0
     zero = jnp.zeros_like(W)
     # Every real part below is, term for term, Magnus's undamped formula when
     # c = kappa = s = 0 (the added terms are exact zeros), so his numbers stay

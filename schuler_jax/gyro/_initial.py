@@ -34,7 +34,7 @@ def velocity_term(design: GyroPendulum, earth: Earth, v) -> Complex[Array, "..."
     is $-i(1 - s)(H_0/R)v/(A\\omega_1\\omega_2)$, the term that (24) splits off,
     since $A\\omega_1\\omega_2 = -(k - i\\kappa)$.) Damping leaves it unchanged.
     """
-    q = (1 - design.velocity_correction) * design.H0
+    q = design.uncorrected_H0
     k = stiffness(design, earth)
     # cdiv: with kappa = 0 exactly H0/(R k), as without erection.
     coef = cdiv(

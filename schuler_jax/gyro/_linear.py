@@ -118,7 +118,7 @@ def _free_amplitudes(design, earth, d0, d0_dot, v0, w1, w2):
     amplitudes less what the velocity term's integration by parts puts at
     $t_0$, with $(1 - s)H_0$ for the corrected velocity term."""
     A, R = design.A, earth.R
-    q = (1 - design.velocity_correction) * design.H0
+    q = design.uncorrected_H0
     d10, d20 = _modal_amplitudes(d0, d0_dot, w1, w2)
     qc = as_complex(q)
     AR = as_complex(A * R)

@@ -14,11 +14,12 @@ from jaxtyping import Array, Complex, Float
 
 from .._complex import cdiv, cexpi, cscale
 from .._frames import as_complex, cis
+from .._quadrature import gauss_legendre, panel_nodes
 from .._validate import is_concrete
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion
 from ._arguments import check_arguments
-from ._closed_forms import acceleration_brackets, modes
+from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._initial import quasi_steady_state
 from ._linear import (
@@ -30,11 +31,14 @@ from ._linear import (
     _require_stable,
     _unstable_message,
 )
+from ._response import acceleration_brackets
 from ._torques import VelocityMeasurementError
 
 # --- closed form (22)/(24) --------------------------------------------------
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+# Gauss-Legendre nodes per panel of the quadrature of (22)-(24).
+_GL_N = 8
+_GL_X, _GL_W = gauss_legendre(_GL_N)
 
 
 class ClosedFormSolution(eqx.Module):
@@ -255,12 +259,11 @@ def _linear_closed_form(
 
     own = _has_own_horizontal(motion)
     pend = design.m * design.z_M - design.A / R
-    q = (1 - sv) * H0
+    q = design.uncorrected_H0
     Af = design.A
     ws = (w1, w2)
     nb, per_block = _blocks(panels)
     panels = nb * per_block
-    x_gl, w_gl = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
 
     def block(psi_start, a_, b_, k):
         """One block of `per_block` panels of the save interval [a_, b_]: the
@@ -269,9 +272,7 @@ def _linear_closed_form(
         frac = (k * per_block + jnp.arange(per_block + 1)).astype(jnp.float64) / panels
         edges = a_ + (b_ - a_) * frac
         lo, hi = edges[:-1], edges[1:]
-        half = (hi - lo) / 2
-        nodes = (lo + hi)[:, None] / 2 + half[:, None] * x_gl[None, :]
-        wts = half[:, None] * w_gl[None, :]
+        nodes, wts = panel_nodes(lo, hi, _GL_N)
         flat = nodes.reshape(-1)
         if own:
             hks = jax.vmap(motion.horizontal)(flat)

@@ -1,7 +1,10 @@
-r"""Cauchy transforms of disturbance bands, to round-off, in a fixed cost.
+r"""Cauchy transforms of disturbance bands, to round-off, in a fixed cost: the
+numerical method behind `MixedSpectrum.cauchy_transforms` (each band declares
+what its transform integrates in `_spectrum.py`; this module integrates it).
 
-The exact frequency objective (`horizon_mean_squares`, method "exact") needs,
-for each band $b$ and each of the design's two poles $p$, the integral
+The response's exact band mean squares (`schuler_jax.gyro`,
+`horizon_mean_squares`, method "exact") need, for each band $b$ and each of
+the design's two poles $p$, the integral
 
 $$F_b(p) = \int_{\mathrm{band}} \frac{S_b(W)}{W - p}\,dW, \qquad \Im p > 0,$$
 
@@ -26,21 +29,24 @@ Gauss-Legendre error is below $(2 + \sqrt5)^{-2n}$ (Bernstein ellipse), and
 inside it $h(z)$ stays of the order of the band's own values (the regions are
 chosen so: $h$ grows off the real axis, like any Gaussian).
 
-Analytic continuations: `LogNormalBand` is one entire function of $\ln z$;
-`WaveBand` (JONSWAP) two, below and above the peak (its width switches from
-0.07 to 0.09 at $\omega_p$, a panel edge), with panels graded towards the
-peak where the peak factor grows fastest off the axis; `TabulatedBand` is
-linear on each table interval, integrated in closed form near the pole and
-by Gauss-Legendre elsewhere. Other bands have no continuation here:
-`spectrum_transform` leaves them out and the objective integrates them on
-pole-graded nodes (method "quadrature").
+Each band declares what its transform integrates (`AbstractBand.cauchy_parts`,
+a `CauchyParts`): the analytic pieces of its density (`AnalyticPiece`:
+`LogNormalBand` one, `WaveBand` two, below and above the peak), or a table
+linear on each interval (`LinearTable`: `TabulatedBand`), integrated in
+closed form near the pole and by Gauss-Legendre elsewhere. `cauchy_transforms`
+evaluates the transforms of all the analytic bands of a spectrum at once:
+every piece's nodes against every pole in one matrix product (one product,
+not one per band, keeps the objectives' compilation short).
 """
+
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from .._quadrature import gauss_legendre, log_nodes as _log_nodes
-from ..carrier import LogNormalBand, TabulatedBand, WaveBand
+from .._custom_types import Array
+from .._quadrature import log_nodes, panel_nodes
 
 # Gauss-Legendre nodes per panel: outside a panel's region the rule's error is
 # below (2 + sqrt 5)^(-2n) = 1e-10 of the integrand's scale for n = 8. Measured
@@ -49,76 +55,46 @@ from ..carrier import LogNormalBand, TabulatedBand, WaveBand
 NODES = 8
 # A panel's region reaches REGION half-widths from it (in ln z).
 REGION = 2.0
-# Log-normal bands: 8 equal panels in ln w over +-7 standard deviations (the
-# support of `LogNormalBand._log_panels`); half-width 0.875 s, so the
-# continuation grows at most by exp((2 * 0.875)^2 / 2) = 4.6 in a region.
-_LOGNORMAL_PANELS = 8
-# JONSWAP panels in x = w / w_p over [0.4, 1000] (the support of
-# `WaveBand._log_panels`), graded towards the peak x = 1, an edge, where the
-# peak factor grows fastest off the axis.
-_WAVE_EDGES_LOW = (0.4, 0.55, 0.68, 0.77, 0.84, 0.89, 0.93, 0.965, 1.0)
-_WAVE_EDGES_HIGH = (
-    *(1.0, 1.03, 1.065, 1.1, 1.15, 1.21, 1.29, 1.4, 1.55, 1.8, 2.2, 3.0),
-    *(4.5, 7.5, 14.0, 30.0, 70.0, 170.0, 420.0, 1000.0),
-)
 
 
-class _Piece:
-    """One analytic piece of a band: its panels' ln-edges, the
-    continuation `hc` (complex z -> complex h(z)) and the real `h`."""
+class AnalyticPiece(NamedTuple):
+    """One analytic piece of a band: its panels' edges in ln(w [rad/s]) and
+    the half density $h$ there, $S(W) = (1 + \\alpha\\,\\mathrm{sign}W)h(|W|)$
+    [(m/s^2)^2/(rad/s)], a function of real or complex w [rad/s] (its
+    analytic continuation)."""
 
-    def __init__(self, edges_ln, h, hc):
-        self.edges_ln, self.h, self.hc = edges_ln, h, hc
-
-
-def _lognormal_pieces(band: LogNormalBand):
-    w0 = 2 * jnp.pi / band.period
-    s = band.width
-    scale = 0.5 * band.rms**2 / (s * jnp.sqrt(2 * jnp.pi))
-    edges = jnp.log(w0) + s * jnp.linspace(-7.0, 7.0, _LOGNORMAL_PANELS + 1)
-
-    def h(w):
-        return scale * jnp.exp(-0.5 * (jnp.log(w / w0) / s) ** 2) / w
-
-    return [_Piece(edges, h, h)]
+    edges_ln: Array
+    h: Callable[[Array], Array]
 
 
-def _wave_pieces(band: WaveBand):
-    wp = 2 * jnp.pi / band.peak_period
-    # The normalisation of `WaveBand.shape`, as it computes it.
-    w_n, wt = _log_nodes(band._log_panels(), 64)
-    norm = jnp.sum(wt * band._raw(w_n))
-    scale = 0.5 * band.rms**2 / (norm * wp)
-    log_gamma = jnp.log(band.gamma)
+class LinearTable(NamedTuple):
+    """A one-sided density `density` [(m/s^2)^2/(rad/s)] at increasing
+    `omega` [rad/s], linear in w on each interval, zero outside."""
 
-    def make(sigma, edges_x):
-        def h(w):
-            # `WaveBand._raw` with this piece's width, for real or complex w.
-            x = w / wp
-            peak = jnp.exp(-((x - 1) ** 2) / (2 * sigma**2))
-            x4 = 1 / (x * x) ** 2
-            return scale * 5 * x4 / x * jnp.exp(-1.25 * x4 + peak * log_gamma)
+    omega: Array
+    density: Array
 
-        edges = jnp.log(wp) + jnp.log(jnp.asarray(edges_x))
-        return _Piece(edges, h, h)
 
-    return [make(0.07, _WAVE_EDGES_LOW), make(0.09, _WAVE_EDGES_HIGH)]
+class CauchyParts(NamedTuple):
+    """What a band's Cauchy transform integrates (`AbstractBand.cauchy_parts`):
+    the analytic `pieces` of its density, and/or a `table` linear on each
+    interval; the band's transform is the sum of both parts."""
+
+    pieces: tuple[AnalyticPiece, ...] = ()
+    table: LinearTable | None = None
 
 
 class _Tabulated:
-    """A `TabulatedBand`: linear in w on each table interval [a_j, b_j]:
-    $\\int_j h/(w - z) = m_j(b_j - a_j) + h_j(z)\\ln((b_j - z)/(a_j - z))$ near
-    the pole (within two interval widths), n-point Gauss-Legendre in w
-    elsewhere (where the closed form would cancel)."""
+    """A `LinearTable`: $\\int_j h/(w - z) = m_j(b_j - a_j) + h_j(z)\\ln((b_j -
+    z)/(a_j - z))$ on each interval $[a_j, b_j]$ near the pole (within two
+    interval widths), `max(n, 12)`-point Gauss-Legendre in w elsewhere (where
+    the closed form would cancel)."""
 
-    def __init__(self, band: TabulatedBand, n):
-        om, g = band.omega, band.density * 0.5
+    def __init__(self, table: LinearTable, n):
+        om, g = table.omega, table.density * 0.5
         self.a, self.b = om[:-1], om[1:]
         self.ha, self.slope = g[:-1], (g[1:] - g[:-1]) / (om[1:] - om[:-1])
-        x, wt = (jnp.asarray(v) for v in gauss_legendre(max(n, 12)))
-        half, mid = (self.b - self.a) / 2, (self.b + self.a) / 2
-        self.w = mid[:, None] + half[:, None] * x[None, :]
-        self.q = half[:, None] * wt[None, :]
+        self.w, self.q = panel_nodes(self.a, self.b, max(n, 12))
         self.h = jnp.interp(self.w, om, g)
 
     def transform(self, z):
@@ -134,58 +110,41 @@ class _Tabulated:
         return jnp.sum(jnp.where(near, closed, gl), axis=1)
 
 
-def _pieces(band):
-    if isinstance(band, LogNormalBand):
-        return _lognormal_pieces(band)
-    if isinstance(band, WaveBand):
-        return _wave_pieces(band)
-    return None
+def cauchy_transforms(bands: Mapping, z, n: int = NODES) -> dict[str, Array]:
+    """The Cauchy transforms $F_b(z) = \\int S_b(W)/(W - z)\\,dW$ of the
+    analytic bands (`AbstractBand.analytic`) among `bands` (name -> band), at
+    complex `z` of shape (P,), $\\Im z > 0$ (module docstring).
 
-
-def has_transform(band) -> bool:
-    """Whether `band` has an analytic continuation here (module docstring)."""
-    return isinstance(band, LogNormalBand | WaveBand | TabulatedBand)
-
-
-def spectrum_transform(spectrum, n: int = NODES):
-    """The Cauchy transforms of a `MixedSpectrum`'s bands, $F_b(z) = \\int
-    S_b(W)/(W - z)\\,dW$ (module docstring), for the bands that have one.
-
-    All bands' Gauss-Legendre nodes are evaluated against all poles at once
+    All pieces' Gauss-Legendre nodes are evaluated against all poles at once
     (one kernel array of shape (2P, nodes), in real arithmetic, and small
-    matrix products per band and per analytic piece), the spectrum's own
-    values once per call, not per design.
+    matrix products per band and per piece); the bands' own values once per
+    call, not per pole.
 
-    **Returns:** a function: complex z of shape (P,), $\\Im z > 0$ -> dict band
-    name -> $F_b(z)$ of shape (P,) (complex128).
+    **Returns:** dict band name -> $F_b(z)$ of shape (P,), complex128
+    [(m/s^2)^2/(rad/s)]; a band that is not analytic is left out.
     """
     names, pieces, tabulated = [], [], {}
-    for name, band in spectrum.bands.items():
-        if isinstance(band, TabulatedBand):
-            tabulated[name] = (_Tabulated(band, n), band.asymmetry)
+    for name, band in bands.items():
+        if not band.analytic:
             continue
-        ps = _pieces(band)
-        if ps is None:
-            continue
-        names.append(name)
-        pieces += [(len(names) - 1, p) for p in ps]
-    x, wt = (jnp.asarray(v) for v in gauss_legendre(n))
+        parts = band.cauchy_parts()
+        if parts.table is not None:
+            tabulated[name] = (_Tabulated(parts.table, n), band.asymmetry)
+        if parts.pieces:
+            names.append(name)
+            pieces += [(len(names) - 1, p) for p in parts.pieces]
     # Per piece: nodes, weights for dw, panel edges; stacked over all pieces.
-    ws, qs, hs, band_of, piece_of, ua, ub, pan_piece = [], [], [], [], [], [], [], []
-    for j, (b, p) in enumerate(pieces):
+    ws, qs, hs, piece_of, ua, ub, pan_piece = [], [], [], [], [], [], []
+    for j, (_, p) in enumerate(pieces):
         e = p.edges_ln
-        lo, hi = e[:-1], e[1:]
-        half = (hi - lo) / 2
-        u = ((lo + hi) / 2)[:, None] + half[:, None] * x[None, :]
-        w = jnp.exp(u).ravel()
+        w, q = log_nodes(e, n)
         ws.append(w)
-        qs.append((half[:, None] * wt[None, :]).ravel() * w)
+        qs.append(q)
         hs.append(p.h(w))
-        band_of += [b] * w.shape[0]
         piece_of += [j] * w.shape[0]
-        ua.append(lo)
-        ub.append(hi)
-        pan_piece += [j] * lo.shape[0]
+        ua.append(e[:-1])
+        ub.append(e[1:])
+        pan_piece += [j] * (e.shape[0] - 1)
     nb, npc = len(names), len(pieces)
     if npc:
         w, qh, q = (
@@ -203,26 +162,23 @@ def spectrum_transform(spectrum, n: int = NODES):
         a = jnp.stack([jnp.exp(p.edges_ln[0]) for _, p in pieces])
         b = jnp.stack([jnp.exp(p.edges_ln[-1]) for _, p in pieces])
         band_pc = [bi for bi, _ in pieces]
-        alpha = jnp.stack([spectrum.bands[k].asymmetry for k in names])
-
-    def F(z):
-        # Real nodes against complex poles: mixed arithmetic is intended.
-        with jax.numpy_dtype_promotion("standard"):
-            z = jnp.asarray(z, dtype=jnp.complex128)
-            P = z.shape[0]
-            zz = jnp.concatenate([z, -z])
-            out = {}
-            if npc:
-                H = _merged(zz, w, Q, ua, ub, pan_1h, a, b, band_pc, pieces, nb)
-                al = alpha[None, :]
-                Fz = (1 + al) * H[:P] - (1 - al) * H[P:]
-                out = {k: Fz[:, i] for i, k in enumerate(names)}
-            for k, (t, al) in tabulated.items():
-                Ht = t.transform(zz)
-                out[k] = (1 + al) * Ht[:P] - (1 - al) * Ht[P:]
-            return out
-
-    return F
+        alpha = jnp.stack([bands[k].asymmetry for k in names])
+    # Real nodes against complex poles: mixed arithmetic is intended.
+    with jax.numpy_dtype_promotion("standard"):
+        z = jnp.asarray(z, dtype=jnp.complex128)
+        P = z.shape[0]
+        zz = jnp.concatenate([z, -z])
+        out = {}
+        if npc:
+            H = _merged(zz, w, Q, ua, ub, pan_1h, a, b, band_pc, pieces, nb)
+            al = alpha[None, :]
+            Fz = (1 + al) * H[:P] - (1 - al) * H[P:]
+            out = {k: Fz[:, i] for i, k in enumerate(names)}
+        for k, (t, al) in tabulated.items():
+            Ht = t.transform(zz)
+            Ft = (1 + al) * Ht[:P] - (1 - al) * Ht[P:]
+            out[k] = out[k] + Ft if k in out else Ft
+        return out
 
 
 @jax.custom_jvp
@@ -231,8 +187,8 @@ def _cauchy_sums(x, y, w, Q):
     weight columns of `Q` (nodes, K): complex, of shape (Z, K).
 
     One matrix product of the reciprocals against the weights (the nodes of
-    all bands and pieces at once; a piece's columns are zero off its nodes).
-    Its derivative in $z$, $\\sum_n Q_{nk}/(w_n - z)^2$, is summed in the same
+    all pieces at once; a piece's columns are zero off its nodes). Its
+    derivative in $z$, $\\sum_n Q_{nk}/(w_n - z)^2$, is summed in the same
     product as the value (`_cauchy_sums_jvp`), so reverse mode keeps only
     these (Z, K) sums for its backward pass, not the (Z, nodes) reciprocals:
     a gradient then costs about twice its value, not five times."""
@@ -307,9 +263,15 @@ def _merged(zz, w, Q, ua, ub, pan_1h, a, b, band_pc, pieces, nb):
     A, B = S[:, : len(pieces)], S[:, len(pieces) :]
     H = [jnp.zeros(zz.shape, dtype=jnp.complex128) for _ in range(nb)]
     for j, (_, p) in enumerate(pieces):
-        sub = p.hc(z_s[:, j]) * (L[:, j] - B[:, j])
+        sub = p.h(z_s[:, j]) * (L[:, j] - B[:, j])
         H[band_pc[j]] = H[band_pc[j]] + A[:, j] + jnp.where(near[:, j], sub, 0.0)
     return jnp.stack(H, axis=1)
 
 
-__all__ = ["NODES", "has_transform", "spectrum_transform"]
+__all__ = [
+    "NODES",
+    "AnalyticPiece",
+    "CauchyParts",
+    "LinearTable",
+    "cauchy_transforms",
+]
