@@ -39,7 +39,6 @@ IMU_SPAN = DURATION  # s in the accelerometer log
 UERE = 4.0  # m
 SPEED_SIGMA = 0.1  # m/s
 COURSE_SIGMA = 1.0  # deg
-R_EARTH = 6.371e6  # m, the default Earth of schuler-jax
 GPX_START = dt.datetime(2024, 5, 14, 9, 30, 0, tzinfo=dt.UTC)
 NMEA_START = dt.datetime(2024, 5, 14, 23, 58, 0, tzinfo=dt.UTC)
 KNOT = 1852.0 / 3600.0
@@ -139,6 +138,8 @@ def observe(truth: dict, seed: int = SEED) -> dict:
     """The receiver's noisy fixes of `truth` (full precision, before any
     format rounds them): time, lat, lon [deg], height [m], speed [m/s],
     course [deg], hdop (rounded to 0.01, as logged), sigma [m]."""
+    from schuler_jax.carrier import R_EARTH  # the default Earth's sphere [m]
+
     rng = np.random.default_rng(seed)
     t = truth["time"]
     n = t.shape[0]

@@ -3,15 +3,13 @@
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._constants import G_MAGNUS, OMEGA_EARTH, R_EARTH
 from .._custom_types import Scalar, ScalarLike
 from .._validate import finite, positive
 
-# Magnus (1966) quotes T_S = 84.4 min: with R = 6.371e6 m and g = 9.81 m/s^2,
-# T_S = 2 pi sqrt(R/g) = 5063.48 s = 84.39 min. Omega: sidereal rotation rate
-# of the Earth (IERS, 7.292115e-5 rad/s).
-R_EARTH = 6.371e6
-G_EARTH = 9.81
-OMEGA_EARTH = 7.292115e-5
+# The default g of the `Earth`: Magnus's mass attraction on the sphere
+# (`_constants.py` says why it is not standard gravity).
+G_EARTH = G_MAGNUS
 
 
 class Earth(eqx.Module):

@@ -15,6 +15,7 @@ import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._constants import R_EARTH
 from ..carrier import Earth
 from ..gyro import (
     DEFAULT_HORIZON,
@@ -89,7 +90,7 @@ def _stable_or_fallback(design: GyroPendulum, ok) -> GyroPendulum:
     pendulum, the slowest design there is), so that a batched solver never
     integrates an unstable or invalid point; those points are masked anyway."""
     # m = 1 kg, A = C = 1e-3 kg m^2, z_M = A/(m R), H0 = 0: T = 84.4 min.
-    stand_in = (1.0, 1e-3, 1e-3, 1e-3 / 6.371e6, 0.0)
+    stand_in = (1.0, 1e-3, 1e-3, 1e-3 / R_EARTH, 0.0)
     fields = lambda d: (d.m, d.A, d.C, d.z_M, d.H0)
     return eqx.tree_at(
         fields,

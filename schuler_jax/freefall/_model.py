@@ -61,18 +61,18 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from .._constants import G_STANDARD, OMEGA_EARTH, R_EARTH
 from .._custom_types import Array, Float, Scalar, ScalarLike, Vector3
 from .._validate import as_scalar, check, finite, is_concrete, positive
 from ._functions import coriolis_functions, exact_functions, one_minus_cos
 
-# Standard gravity (CGPM 1901), the natural g_bar for Bucerius, who gives no
-# numbers; sidereal rotation rate of the Earth (IERS).
-G_BAR = 9.80665
-OMEGA_EARTH = 7.292115e-5
+# The default g_bar: standard gravity, the apparent gravity that Bucerius's
+# g_bar stands for (`_constants.py` says why it is not the carrier's g).
+# OMEGA_EARTH and R_EARTH (only the range of validity needs R) are the
+# carrier's.
+G_BAR = G_STANDARD
 # One sidereal day [s]: the default horizon within which a throw must land.
 SIDEREAL_DAY = 86164.0905
-# Mean radius of the Earth (IUGG) [m]: only the range of validity needs it.
-R_EARTH = 6.371e6
 # The terms uniform gravity drops (2 z/R, v^2/(g R)) are accepted up to this
 # relative size: apex <= R/200, v0 <= sqrt(g R)/10 (see the module docstring).
 _VALIDITY = 1e-2

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from .._constants import G_STANDARD
 from .._custom_types import Array, ScalarLike, Vector3
 from .._frames import east_north, latlon
 from .._x64 import ensure_x64
@@ -27,8 +28,7 @@ from ..carrier import AbstractMotion, Earth
 from ._logs import LogFormatError, _check_times, _read_table, _seconds
 
 # Standard gravity (CGPM 1901), for logs in units of g.
-_STANDARD_GRAVITY = 9.80665
-_FORCE_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": _STANDARD_GRAVITY}
+_FORCE_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": G_STANDARD}
 _LEVEL = ("f_east", "f_north", "f_up")
 _BODY = ("f_forward", "f_left", "f_up")
 _ATTITUDE = ("roll", "pitch", "yaw")
