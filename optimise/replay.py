@@ -32,7 +32,6 @@ jax.config.update("jax_enable_x64", True)
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import schuler_jax as sj  # noqa: E402
@@ -172,6 +171,8 @@ def main(argv=None) -> int:
 
     try:
         check(args)
+        sj.check_writable(args.out)
+        sj.remove_stale_temporaries(args.out)  # left only by a killed run
         design = build_design(args.design)
         track, motion = load(args, say)
         truth = {} if args.truth is None else {"truth": sj.read_csv(args.truth)}
@@ -188,13 +189,11 @@ def main(argv=None) -> int:
         print(f"replay: error: {err}", file=sys.stderr)
         return 2
     ds.attrs.update(source=args.log, imu=args.imu or "", truth=args.truth or "")
-    os.makedirs(args.out, exist_ok=True)
     nc = sj.write_netcdf(ds, os.path.join(args.out, "replay.nc"))
     axes = sj.plot_replay(ds, title=f"Replay along {os.path.basename(args.log)}")
-    png = os.path.join(args.out, "replay.png")
-    axes[0].figure.savefig(png + ".tmp.png", dpi=120)  # atomic: render, rename
-    os.replace(png + ".tmp.png", png)
-    plt.close(axes[0].figure)
+    png = sj.save_figure(
+        axes[0].figure, os.path.join(args.out, "replay.png"), dpi=120, close=True
+    )
     print(
         f"design: z_M = {float(design.z_M):.6g} m, H0 = {float(design.H0):.6g} kg m^2/s"
     )

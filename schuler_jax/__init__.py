@@ -14,6 +14,13 @@ from . import (
     plot as plot,
     voyage as voyage,
 )
+from ._io import (
+    atomic_write as atomic_write,
+    atomic_write_json as atomic_write_json,
+    check_writable as check_writable,
+    remove_stale_temporaries as remove_stale_temporaries,
+    write_netcdf as write_netcdf,
+)
 from ._x64 import (
     Float64RequiredError as Float64RequiredError,
     ensure_x64 as ensure_x64,
@@ -79,10 +86,7 @@ from .design import (  # robust design (tolerances, envelope, budget)
     Uncertainty as Uncertainty,
     UniformTolerance as UniformTolerance,
     acceleration_deviation as acceleration_deviation,
-    atomic_write as atomic_write,
-    atomic_write_json as atomic_write_json,
     budget_table as budget_table,
-    check_writable as check_writable,
     constraints_of as constraints_of,
     default_time_objective as default_time_objective,
     default_time_scenarios as default_time_scenarios,
@@ -95,7 +99,6 @@ from .design import (  # robust design (tolerances, envelope, budget)
     objective_landscape as objective_landscape,
     objective_metric as objective_metric,
     optimise as optimise,
-    remove_stale_temporaries as remove_stale_temporaries,
     robust_summary as robust_summary,
     robust_table as robust_table,
     run_study as run_study,
@@ -105,7 +108,6 @@ from .design import (  # robust design (tolerances, envelope, budget)
     summary_table as summary_table,
     tolerance_budget as tolerance_budget,
     velocity_error as velocity_error,
-    write_netcdf as write_netcdf,
 )
 from .freefall import (
     Aim as Aim,

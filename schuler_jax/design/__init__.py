@@ -1,17 +1,10 @@
 """Design: frequency- and time-domain objectives behind one interface, design
-spaces, the optax optimisation loop, vectorised parameter studies, the
-constraints of parameter fields, and atomic writers of results.
+spaces, the optax optimisation loop, vectorised parameter studies and the
+constraints of parameter fields.
 """
 
 from .._constraints import Constraint as Constraint, constraints_of as constraints_of
 from ._base import AbstractObjective as AbstractObjective
-from ._io import (
-    atomic_write as atomic_write,
-    atomic_write_json as atomic_write_json,
-    check_writable as check_writable,
-    remove_stale_temporaries as remove_stale_temporaries,
-    write_netcdf as write_netcdf,
-)
 from ._landscape import objective_landscape as objective_landscape
 from ._metrics import (
     Metric as Metric,

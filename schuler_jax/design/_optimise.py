@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from .._io import atomic_write
 from .._x64 import ensure_x64
-from ._io import atomic_write
 from ._objectives import DesignSpace
 
 

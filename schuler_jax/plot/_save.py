@@ -2,7 +2,7 @@
 
 import os
 
-from ..design import atomic_write
+from .._io import atomic_write
 
 
 def save_figure(

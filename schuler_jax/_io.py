@@ -1,4 +1,5 @@
-"""Atomic writes of results: checkpoints, JSON, netCDF studies, figures.
+"""Atomic writes of results: checkpoints, JSON, netCDF studies and replays,
+figures; shared by design (checkpoints), plot (figures) and the programs.
 
 One writer for all of them: the bytes go to a fresh temporary file in the
 target's folder, are flushed to disk, and `os.replace` puts the file in place,
