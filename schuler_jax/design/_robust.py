@@ -24,16 +24,15 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import NamedSharding, PartitionSpec as P
 
 from .._custom_types import Scalar
 from .._quadrature import gauss_legendre
+from .._sharding import map_over_points, points_mesh
 from .._validate import as_scalar, check, is_concrete
 from .._x64 import ensure_x64
 from ..gyro import GyroPendulum
 from ._axes import _getter
 from ._base import AbstractObjective
-from ._study import _mesh
 
 # The design fields a tolerance may be declared on.
 DESIGN_FIELDS = (
@@ -345,15 +344,14 @@ def _values(uncertainty, objective, design, xi, devices, chunk):
     """J at each row of `xi`, the rows shared over `devices` (shard_map) and
     evaluated `chunk` rows at a time: every chunk runs the same program
     whatever the number of devices, so the numbers do not depend on it."""
-    mesh = _mesh(devices)
+    mesh = points_mesh(devices)
     n = xi.shape[0]
     pad = (-n) % (len(devices) * chunk)
     # Padded rows repeat the first one; they are cut off again below.
     rows = jnp.concatenate([xi, jnp.broadcast_to(xi[:1], (pad, xi.shape[1]))])
-    dyn, static = eqx.partition((objective, design), eqx.is_array)
 
-    def local(dyn, rows):
-        objective, design = eqx.combine(dyn, static)
+    def local(tree, rows):
+        objective, design = tree
 
         def one(x):
             o, d = uncertainty.apply(objective, design, x)
@@ -361,15 +359,7 @@ def _values(uncertainty, objective, design, xi, devices, chunk):
 
         return jax.lax.map(one, rows, batch_size=chunk)
 
-    out = jax.shard_map(
-        local,
-        mesh=mesh,
-        in_specs=(P(), P("points")),
-        out_specs=P("points"),
-        check_vma=False,
-    )(dyn, rows)
-    out = jax.lax.with_sharding_constraint(out, NamedSharding(mesh, P()))
-    return out[:n]
+    return map_over_points(local, (objective, design), rows, mesh)[:n]
 
 
 class RobustObjective(AbstractObjective):

@@ -21,8 +21,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+from jax.sharding import NamedSharding, PartitionSpec as P
 
+from .._sharding import POINTS, map_over_points, points_mesh
 from .._x64 import ensure_x64
 from ._axes import as_axis, check_values, points_valid, set_point, unit_label
 from ._metrics import Metric
@@ -48,26 +49,12 @@ def _evaluate_one(metrics, paths, scenario, row):
 
 
 def _evaluate_chunk(metrics, paths, mesh, scenario, rows):
-    dyn, static = eqx.partition(scenario, eqx.is_array)
-
-    def local(dyn, rows):
-        s = eqx.combine(dyn, static)
+    # Each device evaluates its own `chunk_size` points (`_sharding.py`: the
+    # same numbers on 1 or N devices).
+    def local(s, rows):
         return jax.vmap(lambda r: _evaluate_one(metrics, paths, s, r))(rows)
 
-    # shard_map, not sharding propagation: every device runs the same program
-    # on its own `chunk_size` points whatever the number of devices, so the
-    # results are identical, bit for bit, on 1 or N devices (propagation was
-    # free to gather the chunk and vectorise it differently).
-    out = jax.shard_map(
-        local,
-        mesh=mesh,
-        in_specs=(P(), P("points")),
-        out_specs=P("points"),
-        check_vma=False,
-    )(dyn, rows)
-    # Gather to every device (and every host, under jax.distributed), so each
-    # process can read the whole chunk back.
-    return jax.lax.with_sharding_constraint(out, NamedSharding(mesh, P()))
+    return map_over_points(local, scenario, rows, mesh)
 
 
 _evaluate_chunk_jit = eqx.filter_jit(_evaluate_chunk)
@@ -136,23 +123,6 @@ def _lhs(key, n: int, lows: np.ndarray, highs: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------
 # The study
 # --------------------------------------------------------------------------
-
-
-def _mesh(devices) -> Mesh:
-    if devices is None:
-        devs = jax.devices()
-    elif isinstance(devices, int):
-        all_devs = jax.devices()
-        if not 1 <= devices <= len(all_devs):
-            raise ValueError(
-                f"`devices` = {devices}, but {len(all_devs)} device(s) are available."
-            )
-        devs = all_devs[:devices]
-    else:
-        devs = list(devices)
-        if not devs:
-            raise ValueError("`devices` is empty.")
-    return Mesh(np.asarray(devs), ("points",))
 
 
 def run_study(
@@ -269,7 +239,7 @@ def run_study(
     else:
         raise ValueError(f"`mode` must be 'grid', 'points' or 'lhs', got {mode!r}.")
 
-    mesh = _mesh(devices)
+    mesh = points_mesh(devices)
     n_dev = mesh.devices.size
     per_device = int(min(chunk_size, -(-n_points // n_dev)))
     step = per_device * n_dev
@@ -300,7 +270,7 @@ def run_study(
     names = list(metric_of)
     too_large(len(names))
 
-    row_sharding = NamedSharding(mesh, P("points", None))
+    row_sharding = NamedSharding(mesh, P(POINTS, None))
 
     def put(rows):
         # Pad to the full chunk with copies of its first point (valid, so no
