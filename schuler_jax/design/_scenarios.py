@@ -17,8 +17,8 @@ from ..carrier import (
     default_ship_spectrum,
     realise_lines,
 )
-from ..gyro import FastGyro, VelocityMeasurementError
-from ._time_objectives import MODELS, TimeObjective, TimeScenario
+from ..gyro import MODELS, FastGyro, VelocityMeasurementError
+from ._time_objectives import TimeObjective, TimeScenario
 
 # Constant step [s] of the exponential Rosenbrock solver FastGyro, which
 # integrates the linear part (nutation, precession) exactly, so the step is set

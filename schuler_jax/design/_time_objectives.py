@@ -81,10 +81,9 @@ from .._x64 import ensure_x64
 from ..carrier import (
     AbstractMotion,
 )
-from ..gyro import GyroPendulum, VelocityMeasurementError
+from ..gyro import MODELS, GyroPendulum, VelocityMeasurementError
 from ._base import AbstractObjective
 
-MODELS = ("linear", "nonlinear")
 GRADIENTS = ("forward", "reverse")
 
 

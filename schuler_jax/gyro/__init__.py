@@ -21,6 +21,7 @@ from ._closed_forms import (
     tuning_residual as tuning_residual,
 )
 from ._compare import (
+    MODELS as MODELS,
     ModelComparison as ModelComparison,
     compare_models as compare_models,
 )

@@ -67,6 +67,11 @@ from ._linear import _default_dt0, _Field, _initial_state
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
 from ._torques import VelocityMeasurementError
 
+MODELS = ("linear", "nonlinear")
+"""The two models by name: the linear model (17) (`simulate_linear`) and the
+nonlinear model (8) (`simulate_nonlinear`); the objectives, metrics and the
+replay that choose a model by a string take one of these."""
+
 # Rows of effect switches (speed, heave, transported frame) for the four
 # linear models: (17); (17) + speed; (17) + speed + heave; (17) in East/North.
 _SWITCHES = jnp.array(
@@ -318,4 +323,4 @@ def _compare(
     )
 
 
-__all__ = ["ModelComparison", "compare_models"]
+__all__ = ["MODELS", "ModelComparison", "compare_models"]

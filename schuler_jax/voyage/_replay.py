@@ -55,12 +55,18 @@ import numpy as np
 
 from .._x64 import ensure_x64
 from ..carrier import AbstractMotion, RecordedTrack
-from ..gyro import FastGyro, GyroPendulum, modes, simulate_linear, simulate_nonlinear
+from ..gyro import (
+    MODELS,
+    FastGyro,
+    GyroPendulum,
+    modes,
+    simulate_linear,
+    simulate_nonlinear,
+)
 from ._imu import SpecificForceReplay
 from ._plausibility import earth_relative_kinematics
 from ._smoothing import SmoothedTrack
 
-MODELS = ("linear", "nonlinear")
 _UNCERTAINTY = (
     "sigma = sqrt(noise^2 + bias^2) per axis: noise = rms over the ensemble of "
     "(D[track + noise draw] - D[track]), draws from SmoothedTrack.noise_samples; "
