@@ -43,6 +43,30 @@ def _close(a, b, tol):
     np.testing.assert_array_less(np.abs(a - b), tol)
 
 
+# -- the generator ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["truth.csv", "imu.csv"])
+def test_generator_rewrites_the_shipped_file(tmp_path, name):
+    """examples/make_voyages.py runs: its writers of the known truth and of
+    the accelerometer log, into a temporary folder (never the tracked files),
+    give the shipped files again, to one unit of each column's last written
+    decimal (a last digit may round the other way on another machine)."""
+    gen = _generator()
+    write = {"truth.csv": gen.write_truth, "imu.csv": gen.write_imu}[name]
+    path = tmp_path / name
+    write(str(path))
+    shipped = os.path.join(VOYAGES, name)
+    new_rows = path.read_text().splitlines()
+    old_rows = open(shipped).read().splitlines()
+    assert new_rows[0] == old_rows[0] and len(new_rows) == len(old_rows)
+    decimals = [len(c.partition(".")[2]) for c in old_rows[1].split(",")]
+    new = np.loadtxt(path, delimiter=",", skiprows=1)
+    old = np.loadtxt(shipped, delimiter=",", skiprows=1)
+    last = 10.0 ** -np.asarray(decimals, dtype=float)
+    _close(new, old, np.broadcast_to(last + 1e-12, old.shape))
+
+
 # -- round trips -------------------------------------------------------------------
 
 
