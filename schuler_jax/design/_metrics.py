@@ -156,8 +156,11 @@ acceleration_deviation = frequency_domain
 
 def velocity_error(t0: float = 0.0) -> Metric:
     """The velocity (Earth-rate and speed) error of Magnus (1966) (24),
-    $|iH_0 v/(Rk)|$, at the start `t0` [s] of the motion: the modulus of the
-    `quasi_steady_state` deviation, with $v$ the inertial horizontal velocity.
+    $|iH_0 v/(Rk)|$, at the start `t0` [s] of the motion, with $v$ the
+    inertial horizontal velocity: Magnus's term, without a corrector or
+    erection. It is the modulus of the `quasi_steady_state` deviation
+    (`velocity_term`, $|i(1 - s)H_0v/(R(k - i\\kappa))|$) only for a design
+    with neither; for a corrected or erected design the two differ.
 
     **Returns:** a `Metric` with output `velocity_error` [rad]; failed where the
     design is unstable or $k = 0$. Needs `design` and `motion`.
@@ -257,7 +260,9 @@ def nonlinear_time_domain(
     """Time-domain metric with the nonlinear model (8) (`simulate_nonlinear`,
     the `FastGyro` solver, `throw=False`): peak and RMS of the angle between
     indicated and true vertical over `n_save` times in [`t0`, `t1`] [s],
-    started on the vertical.
+    starting from the quasi-steady state (`nonlinear_quasi_steady_state`,
+    the default of `simulate_nonlinear`: the axis deviated by the velocity
+    term, no free nutation or precession).
 
     **Returns:** a `Metric` with outputs `nl_peak`, `nl_rms` [rad]; failed
     where `sol.result` is not successful (solver failure, unstable design,

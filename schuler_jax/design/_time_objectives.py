@@ -22,19 +22,22 @@ the nonlinear deviation $d_E + i d_N$ (`NonlinearSolution.deviation`) minus
 the linear velocity term of (24) in the same East/North axes ($v_{EN}$: the
 inertial velocity's East + i North components; rotating (24)'s transported
 frame to East/North multiplies both terms by the same $e^{i\\psi}$, so no
-$\\psi$ quadrature is needed). The run starts from the state the linear
-quasi-steady start describes: $e_0 = \\sqrt{1 - |d_0|^2}\\,n_0 + d_0$ with
-$d_0 = iH_0v_{EN}(t_0)/(Rk)$ as a horizontal vector, and $\\dot e_0$ the rate
-of a deviation fixed in the non-twisting frame,
-$\\dot e_0 = \\dot n_0 - (d_0\\cdot\\dot n_0)\\,n_0$. Then $a_{NL} - a$ is exactly
-$d_{NL} - d_{(17)}$, the nonlinear correction of the WHOLE solution, of
-relative order $|d|^2 + |v|^2/(gR)$ (physics.md, "What (17) drops"): the
-objective reduces to the linear one for small deviations and speeds, and
-otherwise adds what (17) drops. Note the size at mid latitudes: the Earth-rate
-velocity term of a Schuler-tuned gyro is $\\approx |v|/\\sqrt{gR}$ = 0.04 rad at
-45 deg, and its own nonlinear correction (~1e-4 rad, mostly steady) is then
-part of $a_{NL}$; an objective on $a_{NL}$ asks for the least error that is
-left once the linear velocity term is compensated.
+$\\psi$ quadrature is needed). The run starts from the quasi-steady state of
+(8), `nonlinear_quasi_steady_state`: the image of the linear quasi-steady
+start under the one bridge from (17) to (8), `nonlinear_initial_state`,
+$e_0 = \\sqrt{1 - |d_0|^2}\\,n_0 + d_0$ with $d_0$ the velocity term of
+$v_{EN}(t_0)$ (`velocity_term`) as a horizontal vector, and the axis at rest
+in the non-twisting frame, $\\dot e_0 = \\sqrt{1 - |d_0|^2}\\,\\dot n_0 -
+(d_0\\cdot\\dot n_0)\\,n_0$ (its radial part from $e\\cdot\\dot e = 0$). Then
+$a_{NL} - a$ is exactly $d_{NL} - d_{(17)}$, the nonlinear correction of the
+WHOLE solution, of relative order $|d|^2 + |v|^2/(gR)$ (physics.md, "What
+(17) drops"): the objective reduces to the linear one for small deviations
+and speeds, and otherwise adds what (17) drops. Note the size at mid
+latitudes: the Earth-rate velocity term of a Schuler-tuned gyro is
+$\\approx |v|/\\sqrt{gR}$ = 0.04 rad at 45 deg, and its own nonlinear
+correction (~1e-4 rad, mostly steady) is then part of $a_{NL}$; an objective
+on $a_{NL}$ asks for the least error that is left once the linear velocity
+term is compensated.
 
 **Torques of real instruments** (physics.md 1b: `damping` $c$, `erection`
 $\\kappa$ with its `erection_limit`, `velocity_correction` $s$) act in both
