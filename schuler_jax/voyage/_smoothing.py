@@ -137,6 +137,8 @@ class _Fixes(NamedTuple):
     height_sigma: np.ndarray
     speed_sigma: float
     course_sigma: float
+    jerk_psd: float | None
+    vertical_jerk_psd: float | None
     grid: np.ndarray
 
 
@@ -144,21 +146,23 @@ def _checked_fixes(
     times,
     lat,
     lon,
-    height,
-    speed,
-    course,
-    sigma,
-    hdop,
-    uere,
-    height_sigma,
-    speed_sigma,
-    course_sigma,
-    jerk_psd,
-    vertical_jerk_psd,
-    jerk_grid,
+    height=None,
+    speed=None,
+    course=None,
+    *,
+    sigma=None,
+    hdop=None,
+    uere: float = 4.0,
+    height_sigma=None,
+    speed_sigma: float = 0.1,
+    course_sigma: float = 1.0,
+    jerk_psd: float | None = None,
+    vertical_jerk_psd: float | None = None,
+    jerk_grid=None,
 ) -> _Fixes:
-    """The arguments of `SmoothedTrack`, checked in the order they are listed
-    (the first bad one raises `ValueError` naming it and its first bad index)."""
+    """The fixes and the noise options of `SmoothedTrack` (its arguments, with
+    its defaults), checked in the order they are listed (the first bad one
+    raises `ValueError` naming it and its first bad index)."""
     times = _host("times", times)
     if times.ndim != 1 or times.shape[0] < 3:
         raise ValueError(f"`times` must be 1-d with >= 3 fixes, got {times.shape}.")
@@ -226,6 +230,8 @@ def _checked_fixes(
         hsig,
         speed_sigma,
         course_sigma,
+        jerk_psd,
+        vertical_jerk_psd,
         np.sort(grid),
     )
 
@@ -259,21 +265,6 @@ def _horizontal_problem(fixes: _Fixes, xy, jac, use_velocity: bool) -> _Problem:
     return _Problem(fixes.times, z, R, H, 2)
 
 
-class _Smoothing(NamedTuple):
-    """What the estimation gives: the fields of a `SmoothedTrack`."""
-
-    times: Array
-    states: Array
-    origin: Array
-    jerk_psd: Array
-    acceleration_sigma: Array
-    posterior_acceleration_sigma: Array
-    state_bias: Array
-    horizontal_noise_cov: Array
-    vertical_noise_cov: Array | None
-    earth: Earth
-
-
 def _smooth_fixes(
     times,
     lat,
@@ -282,40 +273,20 @@ def _smooth_fixes(
     speed=None,
     course=None,
     *,
-    sigma=None,
-    hdop=None,
-    uere: float = 4.0,
-    height_sigma=None,
-    speed_sigma: float = 0.1,
-    course_sigma: float = 1.0,
     use_velocity: bool = True,
-    jerk_psd: float | None = None,
-    vertical_jerk_psd: float | None = None,
-    jerk_grid=None,
     earth: Earth | None = None,
-) -> _Smoothing:
+    **noise,
+) -> dict:
     """The smoother's estimation (module docstring; the arguments of
-    `SmoothedTrack`): the fixes on the plane about the first one, the
-    horizontal axes and the height smoothed apart (each with its jerk density,
-    given or of maximum likelihood), and the error model of the result."""
+    `SmoothedTrack`, `noise` those that `_checked_fixes` checks): the fixes on
+    the plane about the first one, the horizontal axes and the height smoothed
+    apart (each with its jerk density, given or of maximum likelihood), and
+    the error model of the result.
+
+    **Returns:** the fields of the `SmoothedTrack`, by name.
+    """
     ensure_x64()
-    fixes = _checked_fixes(
-        times,
-        lat,
-        lon,
-        height,
-        speed,
-        course,
-        sigma,
-        hdop,
-        uere,
-        height_sigma,
-        speed_sigma,
-        course_sigma,
-        jerk_psd,
-        vertical_jerk_psd,
-        jerk_grid,
-    )
+    fixes = _checked_fixes(times, lat, lon, height, speed, course, **noise)
     earth = default_earth(earth)
     times, height, grid = fixes.times, fixes.height, fixes.grid
     K = times.shape[0]
@@ -323,7 +294,7 @@ def _smooth_fixes(
     lon_r = np.deg2rad(np.unwrap(fixes.lon, period=360.0))
     xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], float(earth.R))
     horizontal = _horizontal_problem(fixes, xy, jac, use_velocity)
-    qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, jerk_psd, grid, "horizontal")
+    qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, fixes.jerk_psd, grid, "horizontal")
 
     # Rows: plane East, North, Up; columns: position, velocity, acceleration.
     states = np.zeros((K, 3, 3))
@@ -346,7 +317,7 @@ def _smooth_fixes(
             1,
         )
         qv, xv, Pv, Snv, bv = _smoothed_axes(
-            vertical, vertical_jerk_psd, grid, "vertical"
+            vertical, fixes.vertical_jerk_psd, grid, "vertical"
         )
         states[:, 2, :] = xv
         bias[:, 2, :] = bv
@@ -354,7 +325,7 @@ def _smooth_fixes(
         acc_sd[:, 2] = np.sqrt(Snv[:, 2, 2] + bv[:, 2] ** 2)
         post_sd[:, 2] = np.sqrt(Pv[:, 2, 2])
 
-    return _Smoothing(
+    return dict(
         times=jnp.asarray(times),
         states=jnp.asarray(states),
         origin=jnp.asarray([lat_r[0], lon_r[0]]),
@@ -472,7 +443,7 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         # The estimation is a function of its own (`_smooth_fixes`, with the
         # keyword arguments listed above); the track keeps its result.
         fit = _smooth_fixes(times, lat, lon, height, speed, course, **options)
-        for name, value in fit._asdict().items():
+        for name, value in fit.items():
             setattr(self, name, value)
 
     @classmethod
