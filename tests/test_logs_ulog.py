@@ -74,7 +74,7 @@ def test_frame_conversion_is_the_declared_convention(flight, raw):
     # pitch the opposite sign (bow down positive).
     flu = frd[i] * np.array([1.0, -1.0, -1.0])
     attitude = px4 * np.array([1.0, -1.0, 1.0])
-    level = np.einsum("kij,kj->ki", sj.carrier.body_to_level(attitude), flu)
+    level = np.einsum("kij,kj->ki", sj.voyage.body_to_level(attitude), flu)
     row = {place: n for n, place in enumerate(imu.places)}
     got = imu.force[[row[f"sensor_combined[{k}]"] for k in i]]
     np.testing.assert_allclose(got, level, rtol=0, atol=1e-5)

@@ -1,18 +1,10 @@
 """Design: frequency- and time-domain objectives behind one interface, design
-spaces, the optax optimisation loop, vectorised parameter studies, replays along
-recorded voyages, the constraints of parameter fields, and atomic writers of
-results.
+spaces, the optax optimisation loop, vectorised parameter studies and the
+constraints of parameter fields.
 """
 
 from .._constraints import Constraint as Constraint, constraints_of as constraints_of
 from ._base import AbstractObjective as AbstractObjective
-from ._io import (
-    atomic_write as atomic_write,
-    atomic_write_json as atomic_write_json,
-    check_writable as check_writable,
-    remove_stale_temporaries as remove_stale_temporaries,
-    write_netcdf as write_netcdf,
-)
 from ._landscape import objective_landscape as objective_landscape
 from ._metrics import (
     Metric as Metric,
@@ -26,11 +18,6 @@ from ._metrics import (
 from ._objectives import (
     DesignSpace as DesignSpace,
     FrequencyObjective as FrequencyObjective,
-    band_mean_squares as band_mean_squares,
-    horizon_kernel as horizon_kernel,
-    horizon_mean_squares as horizon_mean_squares,
-    modal_coefficients as modal_coefficients,
-    velocity_error_mean_square as velocity_error_mean_square,
 )
 from ._optimise import (
     CheckpointError as CheckpointError,
@@ -39,7 +26,6 @@ from ._optimise import (
     OptimisationResult as OptimisationResult,
     optimise as optimise,
 )
-from ._replay import replay as replay
 from ._robust import (
     NormalTolerance as NormalTolerance,
     OperatingRange as OperatingRange,

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._earth import R_EARTH
+from .._constants import R_EARTH
 from ._logs import (
     _KNOT,
     _OPTIONAL,
