@@ -63,7 +63,9 @@ def as_scalar(name: str, value) -> jax.Array:
     return arr
 
 
-def check(name: str, value: jax.Array, ok: jax.Array | bool, allowed: str) -> jax.Array:
+def check(
+    name: str, value: jax.Array, ok: jax.Array | np.ndarray | bool, allowed: str
+) -> jax.Array:
     """Return `value`, raising if `ok` is false (now if concrete, at run time if traced).
 
     `allowed` states the allowed range in words, e.g. "> 0 kg".
@@ -78,18 +80,26 @@ def check(name: str, value: jax.Array, ok: jax.Array | bool, allowed: str) -> ja
     return value
 
 
+def _host(value):
+    """A concrete array as a NumPy array (its checks then run on the host and
+    compile nothing); a traced one as it is."""
+    return value if isinstance(value, Tracer) else np.asarray(value)
+
+
 def positive(name: str, value, unit: str) -> jax.Array:
     """A finite scalar > 0."""
     arr = as_scalar(name, value)
-    return check(name, arr, jnp.isfinite(arr) & (arr > 0), f"> 0 {unit}".rstrip())
+    x = _host(arr)
+    xp = jnp if isinstance(x, Tracer) else np
+    return check(name, arr, xp.isfinite(x) & (x > 0), f"> 0 {unit}".rstrip())
 
 
 def finite(name: str, value, unit: str = "") -> jax.Array:
     """A finite scalar of any sign."""
     arr = as_scalar(name, value)
-    return check(
-        name, arr, jnp.isfinite(arr), f"real{' [' + unit + ']' if unit else ''}"
-    )
+    x = _host(arr)
+    xp = jnp if isinstance(x, Tracer) else np
+    return check(name, arr, xp.isfinite(x), f"real{' [' + unit + ']' if unit else ''}")
 
 
 def constrained(owner, name: str, value, **fields) -> jax.Array:
@@ -102,7 +112,8 @@ def constrained(owner, name: str, value, **fields) -> jax.Array:
     """
     c = (owner if isinstance(owner, Mapping) else constraints_of(owner))[name]
     arr = as_scalar(name, value)
-    changes = {name: arr, **fields}
+    # Concrete values are checked in NumPy: building a model compiles nothing.
+    changes = {k: _host(v) for k, v in {name: arr, **fields}.items()}
     allowed = c.words + (f" ({c.description})" if c.description else "")
     depends = c.fields()
     if depends and is_concrete(arr, *(fields[f] for f in depends)):

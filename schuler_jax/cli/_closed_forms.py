@@ -71,11 +71,20 @@ def _decay_time(tau) -> float | None:
     return None if math.isinf(tau) else tau
 
 
+def _compiled(f):
+    """`f` as one compiled program (eqx.filter_jit): a command's closed form
+    is then one compilation, which the persistent cache keeps between calls,
+    instead of one per array operation."""
+    import equinox as eqx
+
+    return eqx.filter_jit(f)
+
+
 def _modes(args) -> CommandResult:
     from ..gyro import modes
 
     design, earth = _build(args, args.z_M)
-    md = modes(design, earth)
+    md = _compiled(modes)(design, earth)
     data = {
         "k": float(md.k),
         "omega_nutation": float(md.omega_nutation),
@@ -114,8 +123,16 @@ def _response(args) -> CommandResult:
     period = float(positive("period", args.period, "s"))
     design, earth = _build(args, args.z_M)
     W = 2 * math.pi / period
-    tf_plus = complex(transfer_function(design, W, earth).total)
-    tf_minus = complex(transfer_function(design, -W, earth).total)
+
+    def both(design, earth, W):
+        return (
+            transfer_function(design, W, earth).total,
+            transfer_function(design, -W, earth).total,
+            modes(design, earth),
+        )
+
+    tf_plus, tf_minus, md = _compiled(both)(design, earth, W)
+    tf_plus, tf_minus = complex(tf_plus), complex(tf_minus)
     data = {
         "G_plus": abs(tf_plus),
         "G_minus": abs(tf_minus),
@@ -129,7 +146,6 @@ def _response(args) -> CommandResult:
         ("|G(-W)|, clockwise", fmt(data["G_minus"]), "rad/(m/s^2)"),
         ("phase of G(-W)", fmt(data["phase_minus_deg"]), "deg"),
     ]
-    md = modes(design, earth)
     if not bool(md.stable):
         print(
             f"schuler-jax response: {md.verdict()} The steady response is never "

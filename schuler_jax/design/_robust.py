@@ -24,6 +24,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.core import Tracer
 
 from .._custom_types import Scalar
 from .._quadrature import gauss_legendre
@@ -509,9 +510,15 @@ class RobustObjective(AbstractObjective):
 
     def with_scales(self, scales: dict) -> "RobustObjective":
         """A copy with the design tolerances' sigma / half-width replaced by
-        `scales` (dict field -> value); the drawn points are kept."""
+        `scales` (dict field -> value); the drawn points are kept.
+
+        A concrete scale is stored as a plain array whatever device mesh it
+        came from (e.g. a robust objective's own result), so that the copy
+        reuses the original's compiled programs."""
         unc = self.uncertainty
         for f, s in scales.items():
+            if not isinstance(s, Tracer):
+                s = np.asarray(s)
             i = unc.design_fields.index(f)
             d = unc.design_distributions[i]
             attr = "sigma" if isinstance(d, NormalTolerance) else "half_width"

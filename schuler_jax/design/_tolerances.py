@@ -13,6 +13,7 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .._validate import positive
 from ..gyro import GyroPendulum
@@ -160,39 +161,45 @@ def tolerance_budget(
             )
     target = positive("target", target, "rad^2")
     declared = unc.design
-    floor = robust.with_scales({f: 0.0 for f in names})(design)
-    target = eqx.error_if(
-        target,
-        target <= floor,
-        "`target` must exceed the robust objective with zero tolerances.",
+    # Host values throughout (the budget reads `capped` on the host anyway):
+    # the robust objective's results live on its device mesh, and a jitted
+    # function given them instead of plain arrays compiles again (both
+    # searches are one program only if their arguments are alike).
+    floor = np.asarray(robust.with_scales({f: 0.0 for f in names})(design))
+    if not float(target) > float(floor):
+        raise ValueError(
+            f"`target` = {float(target):.6g} rad^2 must exceed the robust "
+            f"objective with zero tolerances, {float(floor):.6g} rad^2."
+        )
+    index = np.asarray([names.index(f) for f in fields])
+    s0 = np.asarray(
+        [float(declared[f].scale) if declared[f].scale > 0 else 1.0 for f in fields]
     )
-    index = jnp.asarray([names.index(f) for f in fields])
-    s0 = jnp.stack(
-        [jnp.where(declared[f].scale > 0, declared[f].scale, 1.0) for f in fields]
-    )
-    cap = jnp.asarray([1.0 if declared[f].relative else jnp.inf for f in fields])
-    lo, hi = s0 / span, jnp.minimum(s0 * span, cap)
-    ones = jnp.ones(len(fields))
-    zeros = jnp.zeros(len(names))
-    alone = _solve_scales(
-        robust, design, index, target * ones, lo, hi, zeros, iterations
+    cap = np.asarray([1.0 if declared[f].relative else np.inf for f in fields])
+    lo, hi = s0 / span, np.minimum(s0 * span, cap)
+    ones = np.ones(len(fields))
+    zeros = np.zeros(len(names))
+    alone = np.asarray(
+        _solve_scales(
+            robust, design, index, float(target) * ones, lo, hi, zeros, iterations
+        )
     )
     capped = alone >= hi
     # The fields that do not limit the design (their search reached its end)
     # keep their declared tolerance; the others share the rest of the target.
     held = {
-        f: jnp.where(c, declared[f].scale, 0.0)
+        f: float(declared[f].scale) if c else 0.0
         for f, c in zip(fields, capped, strict=True)
     }
     base = {**{f: 0.0 for f in names}, **held}
-    floor_held = robust.with_scales(base)(design)
-    n_limiting = jnp.maximum(jnp.sum(~capped), 1).astype(jnp.float64)
-    share = floor_held + (target - floor_held) / n_limiting
-    base_vec = jnp.stack([jnp.asarray(base[f], dtype=jnp.float64) for f in names])
-    solved = _solve_scales(
-        robust, design, index, share * ones, lo, hi, base_vec, iterations
+    floor_held = float(robust.with_scales(base)(design))
+    n_limiting = max(int(np.sum(~capped)), 1)
+    share = floor_held + (float(target) - floor_held) / n_limiting
+    base_vec = np.asarray([base[f] for f in names], dtype=np.float64)
+    solved = np.asarray(
+        _solve_scales(robust, design, index, share * ones, lo, hi, base_vec, iterations)
     )
-    shared = jnp.where(capped, jnp.stack([held[f] for f in fields]), solved)
+    shared = np.where(capped, np.asarray([held[f] for f in fields]), solved)
     combined = robust.with_scales({**base, **dict(zip(fields, shared, strict=True))})(
         design
     )
