@@ -7,7 +7,10 @@ program on its own share of the points whatever the number of devices, so
 the results are identical, bit for bit, on 1 or N devices (propagation was
 free to gather the points and vectorise them differently). The result is
 then gathered to every device (and every host, under `jax.distributed`), so
-each process can read all of it back.
+each process can read all of it back. Across processes on CPU the gather
+needs JAX's cross-process CPU collectives (gloo: the default of recent JAX,
+`jax_cpu_collectives_implementation`; older versions have none unless
+asked), which `points_mesh` checks for.
 """
 
 import equinox as eqx
@@ -38,7 +41,24 @@ def points_mesh(devices=None) -> Mesh:
         devs = list(devices)
         if not devs:
             raise ValueError("`devices` is empty.")
+    _check_collectives(devs)
     return Mesh(np.asarray(devs), (POINTS,))
+
+
+def _check_collectives(devs) -> None:
+    """Refuse a mesh over the CPUs of several processes when JAX has no
+    cross-process CPU collectives: the gather of the results would fail deep
+    inside XLA instead."""
+    if jax.process_count() == 1 or any(d.platform != "cpu" for d in devs):
+        return
+    impl = getattr(jax.config, "jax_cpu_collectives_implementation", "gloo")
+    if impl in (None, "none"):
+        raise ValueError(
+            f"`jax.distributed` runs {jax.process_count()} processes on CPU, but "
+            f"`jax_cpu_collectives_implementation` is {impl!r}: set "
+            '`jax.config.update("jax_cpu_collectives_implementation", "gloo")` '
+            "in every process before `jax.distributed.initialize`."
+        )
 
 
 def map_over_points(f, tree, rows, mesh: Mesh):

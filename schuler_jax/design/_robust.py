@@ -384,7 +384,9 @@ class RobustObjective(AbstractObjective):
         quantile, which a Gauss rule's few weighted points estimate poorly).
     - `n`, `seed`, `order`, `worst_levels`: as above (static).
     - `devices`: the devices the points are shared over (default all of
-        `jax.devices()`); the same numbers on 1 and on N devices: bit for
+        `jax.devices()`, which under `jax.distributed` spans every process;
+        README "Several processes or hosts"); the same numbers on 1 and on N
+        devices, in one process or several: bit for
         bit for a `FrequencyObjective` (a test), to the last bit (measured:
         11 of 64 points 1 ulp apart, 4.6e-16 relative, notebook 08) for
         one of several terms such as `SettlingObjective`, whose sum XLA
@@ -487,7 +489,11 @@ class RobustObjective(AbstractObjective):
             # Called eagerly: hand back an array with the default placement.
             # One tied to the points' mesh is a new input sharding to every
             # jitted function it is passed to, which then compiles again.
-            v = jax.device_put(v, jax.devices()[0])
+            # The values are replicated over the mesh, so this process's first
+            # copy is all of them (under `jax.distributed` the mesh spans
+            # devices this process cannot address, and `jax.devices()[0]`
+            # may be one of those).
+            v = jax.device_put(v.addressable_data(0), jax.local_devices()[0])
         return v
 
     def statistics(self, design: GyroPendulum) -> dict[str, Scalar]:

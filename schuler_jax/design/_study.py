@@ -163,8 +163,12 @@ def run_study(
     - `n_samples`, `key`: for `"lhs"`: the sample size and a `jax.random` key
         (default `jax.random.key(0)`).
     - `chunk_size`: points per DEVICE per step; memory is bounded by one
-        chunk. Each device always runs the same chunk shape, so results are
-        identical, point for point, on 1 or N devices.
+        chunk. A study of fewer than `chunk_size` points per device runs
+        `ceil(points / devices)` per device instead. Results are identical,
+        point for point, on 1 or N devices (in one or several processes)
+        when each device runs chunks of the same width (the result's
+        `chunk_size`); chunks of another width agree to round-off (measured:
+        4.2e-16 relative, README "Several processes or hosts").
     - `progress`: show a tqdm bar (stderr).
     - `devices`: `None` (all of `jax.devices()`, which under
         `jax.distributed` spans every host), a number of them, or a list.
@@ -183,10 +187,14 @@ def run_study(
     change. For several hosts, start every process with
     `jax.distributed.initialize(coordinator_address, num_processes,
     process_id)` (or no arguments on a managed cluster such as Slurm) before
-    any other JAX call, then call `run_study` with the same arguments in every
-    process: each builds the same points, computes its devices' share, and
-    receives the whole result; write the file from process 0 only
-    (`jax.process_index() == 0`).
+    any other JAX call, on CPU after
+    `jax.config.update("jax_cpu_collectives_implementation", "gloo")` (the
+    cross-process collectives; the default of recent JAX), then call
+    `run_study` with the same arguments in every process: each builds the
+    same points, computes its devices' share, and receives the whole result;
+    write the file from process 0 only (`jax.process_index() == 0`). Two
+    local CPU processes give one process's numbers bit for bit
+    (`tests/test_processes.py`).
     """
     ensure_x64()
     import xarray as xr
