@@ -29,6 +29,8 @@ its hook is `NonlinearSolution.deviation` (complex $d_E + i d_N$, the same
 convention as (17)) and `NonlinearSolution.n`/`east`/`north`.
 """
 
+import math
+
 import diffrax as dfx
 import equinox as eqx
 import jax
@@ -43,7 +45,11 @@ from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
 from ._fast_gyro import AbstractSplitField, FastGyro
-from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
+from ._initial import (
+    nonlinear_quasi_steady_state,
+    velocity_term,
+    vertical_initial_state,
+)
 from ._stepping import with_breakpoints
 from ._torques import VelocityMeasurementError, torque_from
 
@@ -65,6 +71,16 @@ class NonlinearResults(dfx.RESULTS):  # pyright: ignore
     nonfinite_solution = (
         "The solution became NaN or infinite (solver failure); try a smaller step "
         "or a tighter tolerance."
+    )
+    start_outside_validity = (
+        "The default start, the quasi-steady state (`nonlinear_quasi_steady_state`: "
+        "the axis deviated by the velocity term i H0 v/(R k) of (24)), is more than "
+        "`max_deviation` off the vertical or is no state at all (|i H0 v/(R k)| >= "
+        "1): a stiffness k too small for the rotor's H0, e.g. an uncorrected "
+        "design with z_M near A/(m R). The run was not integrated from there. "
+        "Start elsewhere with `e0=`/`edot0=` (`vertical_initial_state(design, "
+        "motion, t0)`: on the vertical), or stiffen the design (a larger z_M, or "
+        "a velocity correction)."
     )
 
 
@@ -292,6 +308,31 @@ def _raise_or_mark(result, throw, token):
     return result.error_if(token, result != NonlinearResults.successful)
 
 
+def _refused_start(design, motion, t0, chord, max_dev) -> str:
+    """The message of a refused default start, with its numbers."""
+    _, east, north = local_axes(motion, t0)
+    v0 = motion.velocity(t0)
+    v = jax.lax.complex(v0 @ east, v0 @ north)
+    d0 = float(jnp.abs(velocity_term(design, motion.earth, v)))
+    if math.isfinite(float(chord)):
+        where = (
+            f"is {2 * math.asin(min(float(chord) / 2, 1.0)):.3g} rad off the "
+            f"vertical (|e0 - n| = {float(chord):.3g} > `max_deviation` = "
+            f"{float(max_dev):.3g})"
+        )
+    else:
+        where = "is no state on the sphere (its deviation is >= 1 rad)"
+    return (
+        "`simulate_nonlinear`: the default start, the quasi-steady state "
+        "(`nonlinear_quasi_steady_state`), " + where + ": the velocity term "
+        f"|i H0 v/(R k)| of (24) is {d0:.3g} rad here, outside the model's "
+        "validity, and the solver would spin there until `max_steps`. Start "
+        "elsewhere with `e0=`/`edot0=` (`vertical_initial_state(design, motion, "
+        "t0)` starts on the vertical), or stiffen the design (a larger z_M, or a "
+        "velocity correction)."
+    )
+
+
 def simulate_nonlinear(
     design: GyroPendulum,
     motion: AbstractMotion,
@@ -344,7 +385,12 @@ def simulate_nonlinear(
         as the linear simulators' default: no free nutation or precession, the
         axis deviated by the velocity term of (24). Where only one of them is
         given, the other is that of the vertical (`vertical_initial_state`).
-        `e0` is normalised; the radial part of `edot0` is removed.
+        `e0` is normalised; the radial part of `edot0` is removed. A
+        quasi-steady start more than `max_deviation` off the vertical (a
+        stiffness too small for the velocity term, e.g. an uncorrected
+        design with z_M = A/(m R)) is refused before the solve; traced or
+        with `throw=False`, the run starts on the vertical instead and is
+        marked `start_outside_validity`.
     - `max_deviation`: bound on $|e - n|$ [rad-like chord] beyond which the
         run stops with `deviation_bound_exceeded`. Default 1.
     - `measurement_error`: the error of the velocity the corrector measures
@@ -363,8 +409,11 @@ def simulate_nonlinear(
 
     **Raises:**
 
-    `Float64RequiredError` in float32 mode; `RuntimeError` naming the cause if
-    `throw` and the design is unstable, the deviation bound is exceeded, the
+    `Float64RequiredError` in float32 mode; `ValueError`, before the solve,
+    if `throw` and a concrete design is unstable or its default start lies
+    past `max_deviation` (naming the deviation and the alternatives);
+    `RuntimeError` naming the cause if
+    `throw` and the design is unstable, the start is refused (traced), the deviation bound is exceeded, the
     solver fails (e.g. `max_steps`) or the solution is not finite.
     """
     check_arguments(design=design, motion=motion, t0=t0, t1=t1)
@@ -389,8 +438,23 @@ def simulate_nonlinear(
             + modes(design, motion.earth).verdict()
         )
 
+    max_dev = jnp.asarray(max_deviation, dtype=float)
+    start_ok = jnp.asarray(True)
     if e0 is None and edot0 is None:
         e0_, edot0_ = nonlinear_quasi_steady_state(design, motion, t0)
+        # A quasi-steady start past the deviation bound (or off the sphere:
+        # NaN) is outside the model's validity, and the solver would spin
+        # there until `max_steps` (130 s, measured). Refused now when the
+        # numbers are concrete (and `throw`); otherwise the run starts on the
+        # vertical instead and is marked `start_outside_validity` (raised by
+        # `throw` under jit: no host callback is added where there was none).
+        n0, ndot0 = vertical_initial_state(design, motion, t0)
+        chord = jnp.linalg.norm(e0_ - n0)
+        start_ok = jnp.isfinite(chord) & (chord <= max_dev)
+        if throw and is_concrete(start_ok) and not bool(start_ok):
+            raise ValueError(_refused_start(design, motion, t0, chord, max_dev))
+        e0_ = jnp.where(start_ok, e0_, n0)
+        edot0_ = jnp.where(start_ok, edot0_, ndot0)
     else:
         n0, ndot0 = vertical_initial_state(design, motion, t0)
         e0_ = n0 if e0 is None else jnp.asarray(e0, dtype=float)
@@ -404,8 +468,6 @@ def simulate_nonlinear(
     else:
         field = SphereField(design, motion, measurement_error)
         y0 = (e0_, edot0_)
-
-    max_dev = jnp.asarray(max_deviation, dtype=float)
 
     def too_far(t, y, args, **kwargs):
         del args, kwargs
@@ -455,6 +517,9 @@ def simulate_nonlinear(
         (result == NonlinearResults.successful) & ~finite,
         NonlinearResults.nonfinite_solution,
         result,
+    )
+    result = NonlinearResults.where(
+        start_ok, result, NonlinearResults.start_outside_validity
     )
     result = NonlinearResults.where(stable, result, NonlinearResults.unstable_design)
     e = _raise_or_mark(result, throw, e)
