@@ -56,6 +56,16 @@ class FrequencyObjective(AbstractObjective):
     `evaluate(design)` gives $J$ and the per-band mean squares, `bands(design)`
     these alone; `rms(design)` $\\sqrt{J}$ [rad] (`AbstractObjective`);
     `batch(designs)` $J$ (and its gradient) for a batch in bounded memory.
+
+    For many designs call `batch(designs, gradient=True)`, not
+    `jax.jit(jax.vmap(jax.value_and_grad(objective)))`: both trace the same
+    function of one design, but the vmap is one vector of all the designs,
+    whose intermediates (about 46 kB per design with the gradient) stream
+    through memory operation by operation, while `batch` runs chunks of 512
+    that stay in the CPU's caches. Measured (`bench/bench_vmap.py`, 1e4
+    designs, value + gradient, 2 cores under load 8): the vmap 8.1e3
+    designs/s (458 MB of temporaries), `batch` 4.2e4 (24 MB); `batch` with
+    a chunk of 1e4 is the vmap again, 9.9e3.
     """
 
     spectrum: eqx.Module
@@ -167,7 +177,11 @@ class FrequencyObjective(AbstractObjective):
         have one leading batch axis, e.g. built under `jax.vmap`), jitted and
         evaluated `chunk` designs at a time (`jax.lax.map` with
         `batch_size`: vmapped within a chunk, sequential over chunks), so the
-        peak memory is that of one chunk whatever the batch size.
+        peak memory is that of one chunk whatever the batch size. It is also
+        the fast way (4-5x a vmap over the whole batch: class docstring): the
+        default chunk keeps a chunk's intermediates in the CPU's caches;
+        chunks of 64 pay the loop (1.9e4 designs/s) and of 2048 the memory
+        (1.8e4), against 4.2e4 at 512 (`bench/bench_vmap.py`).
 
         **Arguments:**
 
