@@ -249,3 +249,83 @@ def test_built_outside_jit():
         jax.jit(
             lambda lat: SmoothedTrack([0.0, 1.0, 2.0], lat, [0.0] * 3, sigma=3.0).times
         )(jnp.zeros(3))
+
+
+# --------------------------------------------------------------------------
+# The logged velocity: the receiver model, missing values, disagreement
+# --------------------------------------------------------------------------
+
+
+def _head(log, n):
+    """The first `n` fixes of a log as the smoother's arguments."""
+    return dict(
+        times=log.times[:n],
+        lat=log.lat[:n],
+        lon=log.lon[:n],
+        height=log.height[:n],
+        speed=log.speed[:n],
+        course=log.course[:n],
+        hdop=log.hdop[:n],
+    )
+
+
+def test_velocity_noise_is_hdop_times_urre(voyage):
+    """The receiver model: isotropic velocity noise HDOP x URRE / sqrt 2 per
+    axis; the plane's map (~1e-7 off the identity over 300 s) aside, the
+    smoother's velocity covariance is that diagonal."""
+    log = voyage[1]
+    args = _head(log, 300)
+    track = SmoothedTrack(**args, urre=0.3, jerk_psd=1e-5, vertical_jerk_psd=1e-5)
+    Rv = np.asarray(track.horizontal_noise_cov)[:, 2:, 2:]
+    expected = (args["hdop"] * 0.3 / np.sqrt(2.0)) ** 2
+    np.testing.assert_allclose(Rv[:, 0, 0], expected, rtol=1e-5)
+    np.testing.assert_allclose(Rv[:, 1, 1], expected, rtol=1e-5)
+    assert np.max(np.abs(Rv[:, 0, 1])) < 1e-5 * expected.min()
+
+
+def test_missing_speed_is_no_measurement(voyage):
+    """Speed and course NaN at every fix: the same track as positions alone;
+    NaN at some fixes: the same as leaving those fixes' velocity out (a
+    huge velocity noise there)."""
+    log = voyage[1]
+    args = _head(log, 120)
+    fixed = dict(jerk_psd=1e-5, vertical_jerk_psd=1e-5)
+    alone = SmoothedTrack(**args, use_velocity=False, **fixed)
+    none = SmoothedTrack(**(args | {"speed": np.full(120, np.nan)}), **fixed)
+    np.testing.assert_allclose(none.states, alone.states, rtol=0, atol=1e-9)
+    speed = args["speed"].copy()
+    speed[::3] = np.nan
+    some = SmoothedTrack(**(args | {"speed": speed}), **fixed)
+    full = SmoothedTrack(**args, **fixed)
+    assert np.isfinite(np.asarray(some.states)).all()
+    # Between the two, and not equal to either.
+    d_some = np.abs(np.asarray(some.states) - np.asarray(alone.states)).max()
+    d_full = np.abs(np.asarray(full.states) - np.asarray(alone.states)).max()
+    assert 0 < d_some < 1.5 * d_full
+    # A missing height and a missing HDOP: no NaN anywhere.
+    height, hdop = args["height"].copy(), args["hdop"].copy()
+    height[5], hdop[7] = np.nan, np.nan
+    holes = SmoothedTrack(**(args | {"height": height, "hdop": hdop}), **fixed)
+    assert np.isfinite(np.asarray(holes.states)).all()
+    assert np.isfinite(np.asarray(holes.acceleration_sigma)).all()
+
+
+def test_velocities_that_disagree_with_the_positions_warn(voyage):
+    """Speed and course 5 s late (another epoch's) contradict the positions:
+    the jerk density fitted to both rises ~2000 times over the positions
+    alone, and the smoother says so; the voyage's own velocities do not."""
+    log = voyage[1]
+    args = _head(log, 300)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        SmoothedTrack(**args, vertical_jerk_psd=1e-5)
+    late = {k: np.roll(args[k], 5) for k in ("speed", "course")}
+    wrong = args | late
+    with pytest.warns(UserWarning, match="disagree with the positions") as rec:
+        SmoothedTrack(**wrong, vertical_jerk_psd=1e-5)
+    assert "`use_velocity=False`" in str(rec[0].message)
+
+
+def test_two_fixes_are_refused_with_the_reason():
+    with pytest.raises(ValueError, match=r"2 fixes cannot be smoothed.*>= 3 fixes"):
+        SmoothedTrack([0.0, 1.0], [0.0, 0.0], [0.0, 1e-5], sigma=3.0)

@@ -31,7 +31,10 @@ from ._plausibility import (
     earth_relative_kinematics as earth_relative_kinematics,
 )
 from ._replay import replay as replay
-from ._smoothing import SmoothedTrack as SmoothedTrack
+from ._smoothing import (
+    DEFAULT_URRE as DEFAULT_URRE,
+    SmoothedTrack as SmoothedTrack,
+)
 from ._white_jerk import (
     DEFAULT_JERK_GRID as DEFAULT_JERK_GRID,
     WhiteJerkSmoothing as WhiteJerkSmoothing,

@@ -16,9 +16,12 @@ posterior mean of position, velocity and acceleration at every fix:
   $\\sigma = \\mathrm{HDOP}\\cdot\\mathrm{UERE}/\\sqrt 2$ per fix (HDOP times the
   user-equivalent range error is the horizontal rms radial error, shared by
   two axes); speed and course over ground, where logged, as a velocity
-  measurement with covariance $\\sigma_s^2 I + (s\\sigma_c)^2 w w^T$ ($w$ the
-  cross-track unit vector), turned into the plane's axes by the map's
-  differential.
+  measurement with the receiver model's isotropic noise
+  $\\mathrm{HDOP}\\cdot\\mathrm{URRE}/\\sqrt 2$ per axis (user range-rate
+  error, default 0.2 m/s; or, given `speed_sigma` and `course_sigma`, the
+  covariance $\\sigma_s^2 I + (s\\sigma_c)^2 w w^T$, $w$ the cross-track unit
+  vector), turned into the plane's axes by the map's differential. A value
+  not logged at a fix (NaN) is a measurement without information there.
 - $q$ is either given, or chosen by maximum likelihood: the Kalman filter's
   innovation log-likelihood over a logarithmic grid, refined by a parabola
   through the best three points.
@@ -57,6 +60,7 @@ those arrays whose evaluation jits, vmaps and differentiates like any other.
 """
 
 import math
+import warnings
 from typing import NamedTuple
 
 import equinox as eqx
@@ -72,6 +76,7 @@ from ._host_checks import _host, _in_range, _positive_scalar
 from ._white_jerk import (
     DEFAULT_JERK_GRID,
     _horizontal_observation,
+    _max_likelihood,
     _Problem,
     _smooth,
     _smoothed_axes,
@@ -121,11 +126,44 @@ def _to_plane(lat, lon, lat0, lon0, radius):
 # The estimation: checked fixes -> smoothed states and their error model
 # --------------------------------------------------------------------------
 
+# The user range-rate error [m/s] of the default receiver model: the
+# velocity's noise per horizontal axis is HDOP x URRE / sqrt(2), as the
+# position's is HDOP x UERE / sqrt(2) (Doppler velocity has the position's
+# geometry, so its DOP). 0.2 m/s is cautious: receiver datasheets state
+# 0.05-0.1 m/s at good geometry in open sky, and NMEA prints the speed to
+# 0.1 kn (0.05 m/s) or coarser.
+DEFAULT_URRE = 0.2
+# The variance [m^2, m^2/s^2] of a value not logged at a fix (NaN): a
+# measurement that carries no information (its gain ~1e-30 of a real one's),
+# so the problem keeps one shape for every fix.
+_MISSING = 1e30
+# The velocity measurements and the positions disagree when the jerk density
+# fitted to both exceeds the density fitted to the positions alone by this
+# factor (two orders of magnitude).
+_DISAGREEMENT = 100.0
+
+
+def _logged(name, value, K, ok, allowed):
+    """An optional per-fix field (None, or (K,) with NaN where not logged),
+    checked where logged."""
+    arr = _host(name, value, (K,), allow_none=True)
+    if arr is not None:
+        logged = ~np.isnan(arr)
+        _in_range(name, np.where(logged, arr, _FILL[name]), ok, allowed)
+    return arr
+
+
+# A value that passes each field's check, for the fixes where it is NaN.
+_FILL = {"height": 0.0, "speed": 0.0, "course": 0.0, "hdop": 1.0}
+
 
 class _Fixes(NamedTuple):
     """The fixes and their noise, checked on the host (NumPy), in the units of
     the arguments ([s], [deg], [m], [m/s]); `sigma` and `height_sigma` one
-    per fix [m], `grid` sorted [m^2/s^5]."""
+    per fix [m] (`height_sigma` `_MISSING` where no height was logged),
+    `velocity_cov` (K, 2, 2) the logged velocity's noise covariance in local
+    (East, North) [m^2/s^2] (`_MISSING` where no speed or course was logged),
+    `grid` sorted [m^2/s^5]."""
 
     times: np.ndarray
     lat: np.ndarray
@@ -135,8 +173,7 @@ class _Fixes(NamedTuple):
     course: np.ndarray | None
     sigma: np.ndarray
     height_sigma: np.ndarray
-    speed_sigma: float
-    course_sigma: float
+    velocity_cov: np.ndarray | None
     jerk_psd: float | None
     vertical_jerk_psd: float | None
     grid: np.ndarray
@@ -153,9 +190,10 @@ def _checked_fixes(
     sigma=None,
     hdop=None,
     uere: float = 4.0,
+    urre: float = DEFAULT_URRE,
     height_sigma=None,
-    speed_sigma: float = 0.1,
-    course_sigma: float = 1.0,
+    speed_sigma: float | None = None,
+    course_sigma: float | None = None,
     jerk_psd: float | None = None,
     vertical_jerk_psd: float | None = None,
     jerk_grid=None,
@@ -164,8 +202,16 @@ def _checked_fixes(
     its defaults), checked in the order they are listed (the first bad one
     raises `ValueError` naming it and its first bad index)."""
     times = _host("times", times)
-    if times.ndim != 1 or times.shape[0] < 3:
-        raise ValueError(f"`times` must be 1-d with >= 3 fixes, got {times.shape}.")
+    if times.ndim != 1:
+        raise ValueError(f"`times` must be 1-d, got shape {times.shape}.")
+    if times.shape[0] < 3:
+        # Two fixes give a velocity and no acceleration: the white-jerk model
+        # would return its prior's, not a measurement.
+        raise ValueError(
+            f"`times`: {times.shape[0]} fixes cannot be smoothed; the smoother "
+            "estimates the acceleration, which needs >= 3 fixes (2 give one "
+            "constant velocity and nothing of the acceleration or its error)."
+        )
     K = times.shape[0]
     _in_range("times", times, lambda a: np.ones_like(a, bool), "real [s]")
     if not np.all(np.diff(times) > 0):
@@ -181,24 +227,23 @@ def _checked_fixes(
         "in [-90, 90] deg",
     )
     lon = _in_range("lon", _host("lon", lon, (K,)), np.isfinite, "real [deg]")
-    height = _host("height", height, (K,), allow_none=True)
-    if height is not None:
-        _in_range("height", height, np.isfinite, "real [m]")
-    speed = _host("speed", speed, (K,), allow_none=True)
-    course = _host("course", course, (K,), allow_none=True)
+    # NaN: not logged at that fix (the readers' convention); +-inf never.
+    height = _logged("height", height, K, np.isfinite, "real [m]")
+    speed = _logged("speed", speed, K, lambda a: a >= 0, ">= 0 m/s")
+    course = _logged("course", course, K, np.isfinite, "real [deg]")
     if (speed is None) != (course is None):
         raise ValueError("`speed` and `course` go together: give both or neither.")
-    if speed is not None:
-        _in_range("speed", speed, lambda a: a >= 0, ">= 0 m/s")
-        _in_range("course", course, np.isfinite, "real [deg]")
+    uere = _positive_scalar("uere", uere, "m")
     if sigma is None:
-        if hdop is None:
+        hdop = _logged("hdop", hdop, K, lambda a: a > 0, "> 0")
+        if hdop is None or np.isnan(hdop).all():
             raise ValueError(
                 "`sigma` (position noise per axis [m]) is needed when there is "
                 "no `hdop` to derive it from."
             )
-        hdop = _in_range("hdop", _host("hdop", hdop, (K,)), lambda a: a > 0, "> 0")
-        sig = hdop * _positive_scalar("uere", uere, "m") / math.sqrt(2.0)
+        # A fix without HDOP (an RMC without its GGA) takes the log's worst.
+        hdop = np.where(np.isnan(hdop), np.nanmax(hdop), hdop)
+        sig = hdop * uere / math.sqrt(2.0)
     else:
         sig = np.broadcast_to(_host("sigma", sigma), (K,)).astype(np.float64)
         _in_range("sigma", sig, lambda a: a > 0, "> 0 m")
@@ -207,8 +252,34 @@ def _checked_fixes(
     else:
         hsig = np.broadcast_to(_host("height_sigma", height_sigma), (K,))
         _in_range("height_sigma", hsig, lambda a: a > 0, "> 0 m")
-    speed_sigma = _positive_scalar("speed_sigma", speed_sigma, "m/s")
-    course_sigma = _positive_scalar("course_sigma", course_sigma, "deg")
+    if height is not None:
+        hsig = np.where(np.isnan(height), _MISSING, hsig)
+    urre = _positive_scalar("urre", urre, "m/s")
+    velocity_cov = None
+    if speed is not None:
+        assert course is not None  # given together (checked)
+        if speed_sigma is None and course_sigma is None:
+            # The receiver model: Doppler velocity error isotropic in the
+            # horizontal, its DOP the position's (the same geometry).
+            sv = sig * urre / uere
+            velocity_cov = sv[:, None, None] ** 2 * np.eye(2)
+        else:
+            s_along = _positive_scalar(
+                "speed_sigma", 0.1 if speed_sigma is None else speed_sigma, "m/s"
+            )
+            c_sd = _positive_scalar(
+                "course_sigma", 1.0 if course_sigma is None else course_sigma, "deg"
+            )
+            c = np.deg2rad(np.nan_to_num(course))
+            cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
+            s_cross = np.nan_to_num(speed) * np.deg2rad(c_sd)
+            velocity_cov = s_along**2 * np.eye(2) + s_cross[:, None, None] ** 2 * (
+                cross[:, :, None] * cross[:, None, :]
+            )
+        missing = np.isnan(speed) | np.isnan(course)
+        velocity_cov = np.where(
+            missing[:, None, None], _MISSING * np.eye(2), velocity_cov
+        )
     for name, q in (
         ("jerk_psd", jerk_psd),
         ("vertical_jerk_psd", vertical_jerk_psd),
@@ -228,8 +299,7 @@ def _checked_fixes(
         course,
         sig,
         hsig,
-        speed_sigma,
-        course_sigma,
+        velocity_cov,
         jerk_psd,
         vertical_jerk_psd,
         np.sort(grid),
@@ -246,23 +316,45 @@ def _horizontal_problem(fixes: _Fixes, xy, jac, use_velocity: bool) -> _Problem:
     z = xy
     R = fixes.sigma[:, None, None] ** 2 * np.eye(2)
     if fixes.speed is not None and use_velocity:
-        assert fixes.course is not None  # given together with `speed` (checked)
-        speed = fixes.speed
-        c = np.deg2rad(fixes.course)
+        assert fixes.course is not None and fixes.velocity_cov is not None
+        # A fix without speed or course: a measurement of 0 with variance
+        # `_MISSING` (no information; the gain is 1e-30 of a real one's).
+        missing = np.isnan(fixes.speed) | np.isnan(fixes.course)
+        speed = np.where(missing, 0.0, fixes.speed)
+        c = np.deg2rad(np.where(missing, 0.0, fixes.course))
         along = np.stack([np.sin(c), np.cos(c)], axis=1)
-        cross = np.stack([np.cos(c), -np.sin(c)], axis=1)
-        s_cross = speed * np.deg2rad(fixes.course_sigma)
-        Rv = fixes.speed_sigma**2 * np.eye(2) + s_cross[:, None, None] ** 2 * (
-            cross[:, :, None] * cross[:, None, :]
-        )
         v_plane = np.einsum("kij,kj->ki", jac, speed[:, None] * along)
-        Rv = jac @ Rv @ jac.transpose(0, 2, 1)
+        Rv = jac @ fixes.velocity_cov @ jac.transpose(0, 2, 1)
+        Rv[missing] = _MISSING * np.eye(2)
         H = _horizontal_observation(4)
         z = np.concatenate([z, v_plane], axis=1)
         Rfull = np.zeros((K, 4, 4))
         Rfull[:, :2, :2], Rfull[:, 2:, 2:] = R, Rv
         R = Rfull
     return _Problem(fixes.times, z, R, H, 2)
+
+
+def _check_agreement(q_both, positions: _Problem, grid) -> None:
+    """Warn when the logged velocities and the positions disagree: the jerk
+    density of maximum likelihood on both (`q_both` [m^2/s^5]) more than
+    `_DISAGREEMENT` times the one on the positions alone. Velocities that
+    contradict the positions (another epoch's, another filter's, a course
+    that lags) are explained by the model only as violent jerk, which the
+    smoothed acceleration then carries."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # the grid-end warning
+        q_pos, _ = _max_likelihood(positions, grid, "horizontal")
+    if q_both > _DISAGREEMENT * q_pos:
+        warnings.warn(
+            f"the logged speed and course disagree with the positions: with them "
+            f"the most likely horizontal jerk density is {q_both:.3g} m^2/s^5, "
+            f"{q_both / q_pos:.3g} times the {q_pos:.3g} m^2/s^5 of the positions "
+            "alone, and the smoothed acceleration carries the difference; smooth "
+            "without them (`use_velocity=False`), or give their noise (`urre`, "
+            "or `speed_sigma` and `course_sigma`).",
+            UserWarning,
+            stacklevel=4,
+        )
 
 
 def _smooth_fixes(
@@ -295,6 +387,8 @@ def _smooth_fixes(
     xy, jac = _to_plane(lat_r, lon_r, lat_r[0], lon_r[0], float(earth.R))
     horizontal = _horizontal_problem(fixes, xy, jac, use_velocity)
     qh, xh, Ph, Snh, bh = _smoothed_axes(horizontal, fixes.jerk_psd, grid, "horizontal")
+    if horizontal.H.shape[0] == 4 and fixes.jerk_psd is None:
+        _check_agreement(qh, _horizontal_problem(fixes, xy, jac, False), grid)
 
     # Rows: plane East, North, Up; columns: position, velocity, acceleration.
     states = np.zeros((K, 3, 3))
@@ -311,7 +405,7 @@ def _smooth_fixes(
     if height is not None:
         vertical = _Problem(
             times,
-            height[:, None],
+            np.nan_to_num(height)[:, None],
             fixes.height_sigma[:, None, None] ** 2,
             np.eye(1, 3),
             1,
@@ -380,12 +474,14 @@ class SmoothedTrack(AbstractEarthFixedMotion):
 
     **Arguments:**
 
-    - `times`: strictly increasing fix times [s] (at least 3).
+    - `times`: strictly increasing fix times [s] (at least 3: two fixes give
+        a velocity and nothing of the acceleration).
     - `lat`, `lon`: fixes [deg] (lat in [-90, 90]; lon unwrapped internally).
-    - `height`: heights above the sphere [m], or None (surface motion, Up = 0).
+    - `height`: heights above the sphere [m], or None (surface motion, Up = 0);
+        NaN where not logged.
     - `speed`, `course`: speed [m/s] (>= 0) and course over ground [deg,
-        clockwise from North] at the fixes, both or neither; used as
-        measurements if `use_velocity`.
+        clockwise from North] at the fixes, both or neither, NaN where not
+        logged; used as measurements if `use_velocity`.
 
     Keyword-only, the options of the estimation:
 
@@ -395,11 +491,27 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         is None).
     - `uere`: user-equivalent range error [m] (default 4 m, a single-frequency
         receiver).
+    - `urre`: user range-rate error [m/s] of the receiver model of the logged
+        velocity (default `DEFAULT_URRE` = 0.2 m/s): speed and course are one
+        velocity measurement with isotropic noise $\\sigma\\cdot$`urre`/`uere`
+        per axis, i.e. $\\mathrm{hdop}\\cdot\\mathrm{urre}/\\sqrt 2$ (the
+        Doppler velocity has the position's geometry), so a course logged at
+        walking speed weighs little and a fix of poor geometry less.
     - `height_sigma`: height noise [m], scalar or per fix; default twice the
         horizontal `sigma` (GPS heights are 1.5-2 times worse).
-    - `speed_sigma` [m/s] (default 0.1), `course_sigma` [deg] (default 1):
-        noise of the logged speed and course.
-    - `use_velocity`: use logged speed and course (default True).
+    - `speed_sigma` [m/s], `course_sigma` [deg]: instead of the receiver
+        model, a fixed noise of the logged speed (along track) and course
+        (across track, times the speed); either given, the other defaults to
+        0.1 m/s or 1 deg.
+    - `use_velocity`: use logged speed and course (default True). When the
+        jerk density is fitted, it is also fitted to the positions alone, and
+        a `UserWarning` says so if the velocities raise it more than 100 times
+        (they then disagree with the positions).
+
+    A field not logged at a fix (NaN: the readers' convention, e.g. the course
+    of a receiver standing still, the height of an RMC without its GGA) is
+    left out of that fix's measurement; a fix without HDOP takes the log's
+    largest.
     - `jerk_psd`: horizontal white-jerk spectral density [m^2/s^5]; None
         chooses it by maximum likelihood on `jerk_grid`.
     - `vertical_jerk_psd`: the same for the height (None: maximum likelihood).
@@ -592,6 +704,60 @@ class SmoothedTrack(AbstractEarthFixedMotion):
         return self.times
 
 
+def _simulation_copy(track: SmoothedTrack, extra) -> SmoothedTrack:
+    """The track's motion on its fixes and the fixes `extra` [s] after them
+    (strictly increasing, the first >= any time to be simulated), for a
+    program compiled once for many logs (`replay` pads to length buckets).
+
+    Up to `extra[0]` the motion is the track's exactly: the first added fix
+    carries the end's constant-acceleration extrapolation, which the quintic
+    Hermite piece reproduces; from there on, constant velocity (no
+    acceleration), so a long padding stays gentle. The error-model fields are
+    zeros of fixed shapes (horizontal (K, 4, 4), no vertical), so the copy has
+    one structure whatever the log: a motion to simulate, not a track to draw
+    noise from."""
+    extra = np.asarray(extra, dtype=np.float64)
+    times = np.asarray(track.times)
+    states = np.asarray(track.states)
+    P = extra.shape[0]
+    pad = np.zeros((P, 3, 3))
+    if P:
+        last = states[-1]
+        d = extra[0] - times[-1]
+        x, v, a = last[:, 0], last[:, 1], last[:, 2]
+        first = np.stack([x + v * d + 0.5 * a * d * d, v + a * d, 0.0 * a], axis=1)
+        dt = (extra - extra[0])[:, None]
+        pad[:, :, 0] = first[:, 0] + first[:, 1] * dt
+        pad[:, :, 1] = first[:, 1]
+        pad[:, :, 2] = 0.0
+        pad[0] = first
+        pad[0, :, 2] = a
+    K = times.shape[0] + P
+    zeros = lambda *shape: jnp.zeros((K, *shape))
+    return eqx.tree_at(
+        lambda m: (
+            m.times,
+            m.states,
+            m.acceleration_sigma,
+            m.posterior_acceleration_sigma,
+            m.state_bias,
+            m.horizontal_noise_cov,
+            m.vertical_noise_cov,
+        ),
+        track,
+        (
+            jnp.asarray(np.concatenate([times, extra])),
+            jnp.asarray(np.concatenate([states, pad])),
+            zeros(3),
+            zeros(3),
+            zeros(3, 3),
+            zeros(4, 4),
+            None,
+        ),
+        is_leaf=lambda x: x is None,
+    )
+
+
 @jax.jit
 def _plane_states(track: SmoothedTrack, motion: AbstractMotion) -> Array:
     n0, e0, u0 = _origin_axes(track.origin[0], track.origin[1])
@@ -610,4 +776,4 @@ def _plane_states(track: SmoothedTrack, motion: AbstractMotion) -> Array:
     return jax.vmap(states)(track.times)
 
 
-__all__ = ["SmoothedTrack"]
+__all__ = ["DEFAULT_URRE", "SmoothedTrack"]
