@@ -34,6 +34,7 @@ North, Up), body axes FLU (forward, left, up), everywhere in schuler-jax.
 
 import dataclasses
 import datetime as dt
+import math
 import os
 import re
 from collections.abc import Mapping
@@ -409,6 +410,41 @@ class SpecificForceReplay(AbstractMotion):
         # The frame follows the track's position alone: its intervals, not
         # the log's.
         return self.track._psi_breakpoints()
+
+
+def _simulation_copy(
+    replay: SpecificForceReplay, track: AbstractMotion, extra
+) -> SpecificForceReplay:
+    """The replay over `track`, with its log padded by samples at `extra` [s]
+    (strictly increasing, after the last sample), each carrying the last
+    piece's polynomial re-centred there: the same motion everywhere, one
+    shape for logs of different lengths (`replay` pads to length buckets)."""
+    extra = np.asarray(extra, dtype=np.float64)
+    times = np.asarray(replay.times)
+    coeffs = np.asarray(replay.coeffs)
+    n = coeffs.shape[1]
+    base_t, base = times[-2], coeffs[-2]  # the piece that extrapolates
+
+    def centred(t):
+        h = t - base_t
+        out = np.zeros_like(base)
+        for j in range(n):
+            for k in range(j, n):
+                out[j] += math.comb(k, j) * base[k] * h ** (k - j)
+        return out
+
+    new_t = np.concatenate([times, extra])
+    new_c = np.concatenate(
+        [
+            coeffs[:-1],
+            np.stack([centred(t) for t in np.concatenate([times[-1:], extra])]),
+        ]
+    )
+    return eqx.tree_at(
+        lambda m: (m.track, m.times, m.coeffs),
+        replay,
+        (track, jnp.asarray(new_t), jnp.asarray(new_c)),
+    )
 
 
 def specific_force(

@@ -59,6 +59,7 @@ from ..gyro import (
     MODELS,
     FastGyro,
     GyroPendulum,
+    NonlinearResults,
     modes,
     simulate_linear,
     simulate_nonlinear,
@@ -82,6 +83,10 @@ def _member(track, motion, delta):
     return eqx.tree_at(lambda m: m.track, motion, moved)
 
 
+# Both programs solve with `throw=False` and return the solver's result, which
+# is checked on the host after the run (`_check_result`): a program with a
+# host callback (diffrax's `throw=True`) is not stored by JAX's persistent
+# compilation cache.
 @eqx.filter_jit
 def _linear(design, track, motion, deltas, ts, controller, dt0, max_steps):
     def one(delta):
@@ -95,12 +100,18 @@ def _linear(design, track, motion, deltas, ts, controller, dt0, max_steps):
             stepsize_controller=controller,
             dt0=dt0,
             max_steps=max_steps,
+            throw=False,
         )
-        return sol.deviation, sol.stats["num_steps"]
+        # The steady offset i H0 v/(R k) of the inertial velocity (Earth rate
+        # and carrier), turned from the transported frame into the geographic
+        # one as the deviation is (d never vanishes off the poles).
+        d = sol.d
+        turn = jnp.where(d != 0, sol.deviation / jnp.where(d != 0, d, 1.0), 1.0)
+        steady = sol.velocity_term * turn
+        return sol.deviation, steady, sol.stats["num_steps"], sol.result
 
     if deltas is None:
-        dev, steps = one(None)
-        return dev[None], steps[None]
+        return jax.tree.map(lambda x: x[None], one(None))
     return jax.vmap(one)(deltas)
 
 
@@ -115,8 +126,80 @@ def _nonlinear(design, motion, ts, controller, dt0, max_steps):
         stepsize_controller=controller,
         dt0=dt0,
         max_steps=max_steps,
+        throw=False,
     )
-    return sol.deviation, sol.stats["num_steps"]
+    return sol.deviation, sol.stats["num_steps"], sol.result
+
+
+def _check_result(result, results, what: str) -> None:
+    """Raise `RuntimeError` with the solver's message where a solve of the
+    batch `result` (of the enumeration `results`) failed."""
+    ok = np.asarray(result == results.successful).reshape(-1)
+    if not ok.all():
+        i = int(np.argmin(ok))
+        first = jax.tree.map(lambda x: jnp.reshape(x, (-1,))[i], result)
+        raise RuntimeError(
+            f"{what}: the solve failed ({int((~ok).sum())} of {ok.size}): "
+            f"{results[first]}"
+        )
+
+
+def _check_finite(dev, ts, what: str) -> None:
+    """Raise `RuntimeError` at the first non-finite deviation of the batch
+    `dev` (rows, times): a check inside the model that failed where its
+    host callback is switched off (`EQX_ON_ERROR=nan`, as `optimise/replay.py`
+    runs, so that JAX's persistent cache can store the program)."""
+    bad = ~np.isfinite(dev)
+    if bad.any():
+        row, k = np.argwhere(bad)[0]
+        raise RuntimeError(
+            f"{what}: the deviation is not finite from t = {ts[k]:g} s (track "
+            f"{row} of the batch): a check inside the model failed (with "
+            "EQX_ON_ERROR=raise, the default, it names itself)."
+        )
+
+
+def _bucket(n: int) -> int:
+    """The padded length of `n` fixes or samples: the next power of two, at
+    least 256. Logs of different lengths then share a few compiled programs
+    (one per bucket), at most doubling the simulated span."""
+    return max(256, 1 << max(0, int(n - 1).bit_length()))
+
+
+def _padded(ts, track, motion):
+    """The save times, the track and the motion padded to length buckets
+    after the end (`_bucket`), on a grid of the median save step: the same
+    motion up to `ts[-1]` (`_simulation_copy`), so the padded solve gives the
+    same deviation there (the steps land on every fix, and nothing after a
+    time changes the solution before it). Returns (ts, track, motion) padded
+    and the step times to land on (the motion's breakpoints inside the
+    padded span, padded with times after it)."""
+    from . import _imu, _smoothing
+
+    K = ts.shape[0]
+    step = float(np.median(np.diff(ts))) if K > 1 else 1.0
+    end = float(ts[-1])
+    if isinstance(track, SmoothedTrack):
+        end = max(end, float(track.times[-1]))
+    n_track = track.times.shape[0] if isinstance(track, SmoothedTrack) else 0
+    grid = end + step * np.arange(1, _bucket(max(K, n_track)) + 1)
+    ts_p = np.concatenate([ts, grid[: _bucket(K) - K]])
+    track_p = track
+    if isinstance(track, SmoothedTrack):
+        n = track.times.shape[0]
+        track_p = _smoothing._simulation_copy(track, grid[: _bucket(n) - n])
+    motion_p = None
+    if motion is not None:
+        n = motion.times.shape[0]
+        after = max(ts_p[-1], float(motion.times[-1])) + step
+        extra = after + step * np.arange(_bucket(n) - n)
+        motion_p = _imu._simulation_copy(motion, track_p, extra)
+    simulated = track_p if motion_p is None else motion_p
+    knots = np.unique(np.asarray(simulated.breakpoints()))
+    inside = knots[(knots > ts_p[0]) & (knots < ts_p[-1])]
+    n = inside.shape[0]
+    beyond = ts_p[-1] + step * np.arange(1, _bucket(n) - n + 1)
+    return ts_p, track_p, motion_p, np.concatenate([inside, beyond]), n
 
 
 _kinematics = eqx.filter_jit(jax.vmap(earth_relative_kinematics, in_axes=(None, 0)))
@@ -164,7 +247,13 @@ def replay(
 
     Both models start quasi-steady (no free nutation or precession) at
     `ts[0]` and run to `ts[-1]` with `FastGyro`, adaptive steps clipped to
-    land on the fixes.
+    land on the fixes. The save times, the track and an accelerometer log
+    are padded after the end to the next power of two (at least 256) and the
+    results cut back, so logs of different lengths share one compiled program
+    per length bucket; the padded motion is the same up to `ts[-1]`, and so
+    is the deviation (4.6e-15 rad from a direct `simulate_linear` on a
+    68-fix capture). The solves run with `throw=False`, their results checked
+    on the host after the run (`RuntimeError` with the solver's message).
 
     **Arguments:**
 
@@ -193,7 +282,10 @@ def replay(
 
     **Returns:** an `xarray.Dataset` on the coordinate `time` [s] with
     `deviation_{model}_{east,north}` [rad] ($d_E$, $d_N$, geographic axes)
-    for each model and each reference name; `velocity_{east,north}` [m/s] and
+    for each model and each reference name; `deviation_steady_{east,north}`
+    [rad], the steady offset $iH_0v/(Rk)$ of the inertial velocity (Earth
+    rate and carrier) in the same axes, so that the deviation minus it is
+    what the voyage's motion causes; `velocity_{east,north}` [m/s] and
     `acceleration_{east,north}` [m/s^2] (Earth-relative, as
     `earth_relative_kinematics`); with an ensemble,
     `deviation_sigma_{east,north}` [rad] (the reported 1-sigma of the
@@ -246,26 +338,30 @@ def replay(
         )
     ts = _check_ts(ts, track)
     say = progress if progress is not None else lambda line: None
-    simulated = track if motion is None else motion
+    original = track if motion is None else motion
+    K = ts.shape[0]
+    # One compiled program per length bucket: the save times, the track and
+    # the log padded after the end (`_padded`), the results cut back to `ts`.
+    ts_p, track_p, motion_p, step_ts, n_inside = _padded(ts, track, motion)
+    simulated = track_p if motion_p is None else motion_p
     controller = diffrax.PIDController(rtol=tolerances[0], atol=tolerances[1])
     # The kinks of the replayed kinematics (a recorded track's fixes, an
     # accelerometer log's samples, a course's ramps), sorted, once each.
-    knots = np.unique(np.asarray(simulated.breakpoints()))
-    inside = knots[(knots > ts[0]) & (knots < ts[-1])]
-    if inside.size:
+    if n_inside:
         controller = diffrax.ClipStepSizeController(
-            controller, step_ts=jnp.asarray(inside)
+            controller, step_ts=jnp.asarray(step_ts)
         )
-        max_steps = 16 * inside.shape[0] + 16384
-        dt0 = jnp.asarray(inside[0] - ts[0])  # the first step: to the first fix
+        max_steps = 16 * step_ts.shape[0] + 16384
+        dt0 = jnp.asarray(step_ts[0] - ts_p[0])  # the first step: to the first fix
     else:
         max_steps = 2**20
-        dt0 = jnp.asarray(min(0.1, ts[-1] - ts[0]))
-    jts = jnp.asarray(ts)
+        dt0 = jnp.asarray(min(0.1, ts_p[-1] - ts_p[0]))
+    jts = jnp.asarray(ts_p)
     attrs = dict(
         title="gyro vertical replayed along a recorded voyage",
         track=type(track).__name__,
-        motion=type(simulated).__name__,
+        motion=type(original).__name__,
+        padded_to=int(ts_p.shape[0]),
         design_m_kg=float(design.m),
         design_A_kgm2=float(design.A),
         design_C_kgm2=float(design.C),
@@ -291,7 +387,7 @@ def replay(
         for part, axis in ((np.real, "east"), (np.imag, "north")):
             put(f"{name}_{axis}", part(values), units, f"{long_name}, {axis}")
 
-    kin = np.asarray(_kinematics(simulated, jts))
+    kin = np.asarray(_kinematics(simulated, jts))[:K]
     put_axes(
         "velocity", kin[:, 0, 0] + 1j * kin[:, 0, 1], "m/s", "Earth-relative velocity"
     )
@@ -317,15 +413,26 @@ def replay(
                 say(f"smoother noise: {ensemble} draws")
                 rows.append(-np.asarray(track.state_bias))
                 rows.extend(track.noise_samples(ensemble, seed=seed))
-            deltas = jnp.asarray(np.stack(rows))
+            rows = np.stack(rows)
+            pad = track_p.states.shape[0] - rows.shape[1]
+            deltas = jnp.asarray(np.pad(rows, ((0, 0), (0, pad), (0, 0), (0, 0))))
         n = 1 if deltas is None else deltas.shape[0]
         say(f"linear model (17): {n} track{'s' if n > 1 else ''}")
-        dev, steps = _linear(
-            design, track, motion, deltas, jts, controller, dt0, max_steps
+        dev, steady, steps, result = _linear(
+            design, track_p, motion_p, deltas, jts, controller, dt0, max_steps
         )
-        dev = np.asarray(dev)
+        _check_result(result, diffrax.RESULTS, "linear model (17)")
+        dev = np.asarray(dev)[:, :K]
+        _check_finite(dev, ts, "linear model (17)")
         attrs["steps_linear"] = int(np.max(np.asarray(steps)))
         put_axes("deviation_linear", dev[0], "rad", "deviation, linear model (17)")
+        put_axes(
+            "deviation_steady",
+            np.asarray(steady)[0, :K],
+            "rad",
+            "steady offset i H0 v/(R k) of the inertial velocity (Earth rate and "
+            "carrier), linear model (17)",
+        )
         for i, name in enumerate(references, start=1):
             put_axes(
                 f"deviation_{name}",
@@ -368,11 +475,15 @@ def replay(
 
     if "nonlinear" in models:
         say("nonlinear model (8)")
-        dev, steps = _nonlinear(design, simulated, jts, controller, dt0, max_steps)
+        dev, steps, result = _nonlinear(
+            design, simulated, jts, controller, dt0, max_steps
+        )
+        _check_result(result, NonlinearResults, "nonlinear model (8)")
+        _check_finite(np.asarray(dev)[None, :K], ts, "nonlinear model (8)")
         attrs["steps_nonlinear"] = int(steps)
         put_axes(
             "deviation_nonlinear",
-            np.asarray(dev),
+            np.asarray(dev)[:K],
             "rad",
             "deviation, nonlinear model (8)",
         )
