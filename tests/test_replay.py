@@ -22,6 +22,10 @@ import schuler_jax as sj
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VOYAGES = os.path.join(ROOT, "examples", "voyages")
+# A real moving receiver (68 fixes, .log: the format told by content) and a
+# real PX4 flight (tests/data/README.md).
+NMEA = os.path.join(ROOT, "tests", "data", "nmea", "haicom-305N.log")
+ULOG = os.path.join(ROOT, "tests", "data", "ulog", "sample_log_small.ulg")
 ARCSEC = math.pi / (180 * 3600)
 
 
@@ -84,8 +88,16 @@ def test_program_writes_netcdf_and_figure(program_run):
         diff = ds["deviation_nonlinear_east"] - ds["deviation_linear_east"]
         assert 0.1 * ARCSEC < float(np.abs(diff).max()) < 20 * ARCSEC
         assert ds.attrs["ensemble"] == 32 and ds.attrs["source"].endswith("voyage.csv")
-        # The solver's steps land on the fixes: one step per fix interval.
-        assert ds.attrs["steps_linear"] == ds.attrs["steps_nonlinear"] == 1200
+        # The solver's steps land on the fixes: one step per fix interval,
+        # over the fixes padded to the length bucket (2048 for 1201 fixes).
+        assert ds.attrs["padded_to"] == 2048
+        assert ds.attrs["steps_linear"] == ds.attrs["steps_nonlinear"] == 2047
+        # The steady offset i H0 v/(R k) is nearly all of the deviation.
+        steady = ds["deviation_steady_north"].values
+        assert 0.03 < steady[0] < 0.04
+        np.testing.assert_allclose(
+            steady[0], ds["deviation_linear_north"].values[0], rtol=1e-9
+        )
     assert not [p for p in os.listdir(out) if p.startswith(".tmp")]
 
 
@@ -104,7 +116,15 @@ def test_program_writes_netcdf_and_figure(program_run):
         (["--seed", "-3"], ["--seed", ">= 0"]),
         (["--sigma", "0"], ["--sigma", "> 0 m"]),
         (["nowhere.csv"], ["LOG", "no such file"]),
-        (["voyage.txt"], ["LOG", "unknown format '.txt'"]),
+        ([os.path.join(ROOT, "pyproject.toml")], ["LOG", "unknown format", "--format"]),
+        (["--max-gap", "-1"], ["--max-gap", "> 0 s"]),
+        (["--jerk-psd", "0"], ["--jerk-psd", "> 0 m^2/s^5"]),
+        (["--uere", "nan"], ["--uere", "> 0 m"]),
+        (["--optional", "speed"], ["--optional", "NMEA logs only"]),
+        ([NMEA, "--optional", "speed,depth"], ["--optional", "'depth'"]),
+        ([NMEA, "--max-gap", "0.5"], ["line", "`--max-gap`", "pass a larger"]),
+        ([NMEA, "--format", "csv"], ["line 11", "no column `time`"]),
+        ([ULOG, "--imu", os.path.join(VOYAGES, "imu.csv")], ["--imu", "--gps-only"]),
         (["--imu", "nowhere.csv"], ["--imu", "no such file"]),
     ],
 )
@@ -119,6 +139,47 @@ def test_program_bad_input_exits_2_with_one_line(program, capsys, argv, words):
     assert "Traceback" not in err
     for word in words:
         assert word in err, err
+
+
+@pytest.fixture(scope="module")
+def real_runs(program, tmp_path_factory):
+    """The program end to end on the real capture and then on the real
+    flight's GPS (`--gps-only`): logs of 68 and 32 fixes, one length bucket
+    (256), so the second run reuses the first one's compiled programs."""
+    import contextlib
+    import io
+
+    runs = {}
+    for name, argv in (("nmea", [NMEA]), ("ulog", [ULOG, "--gps-only"])):
+        out = tmp_path_factory.mktemp(f"replay_{name}")
+        text, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(text), contextlib.redirect_stderr(err):
+            rc = program.main(argv + ["--ensemble", "8", "--out", str(out)])
+        runs[name] = rc, out, text.getvalue(), err.getvalue()
+    return runs
+
+
+@pytest.mark.parametrize("name, fixes", [("nmea", 68), ("ulog", 32)])
+def test_program_replays_real_logs(real_runs, name, fixes):
+    rc, out, text, err = real_runs[name]
+    assert rc == 0, err
+    assert "Traceback" not in err
+    assert "steady offset (Earth rate and velocity" in text
+    assert "motion's deviation, linear (17)" in text
+    with xr.open_dataset(out / "replay.nc") as ds:
+        assert ds["time"].shape == (fixes,) and ds.attrs["padded_to"] == 256
+        dev = ds["deviation_linear_east"] + 1j * ds["deviation_linear_north"]
+        steady = ds["deviation_steady_east"] + 1j * ds["deviation_steady_north"]
+        motion = np.abs((dev - steady).values)
+        sigma = np.hypot(ds["deviation_sigma_east"], ds["deviation_sigma_north"])
+        assert np.all(np.isfinite(motion)) and np.all(np.isfinite(sigma.values))
+        # The steady offset (tens of mrad) dwarfs what the motion causes
+        # (arc-seconds on a walk or a short hop).
+        assert np.all(np.abs(steady.values) > 0.02)
+        assert motion.max() < 100 * ARCSEC
+        # The two models agree on what the motion causes to within a tenth.
+        nl = ds["deviation_nonlinear_east"] + 1j * ds["deviation_nonlinear_north"]
+        assert float(np.abs(nl - dev).max()) < 0.1 * motion.max() + 1e-9
 
 
 def test_program_bad_file_names_the_line(program, capsys, tmp_path):
