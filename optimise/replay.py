@@ -324,10 +324,9 @@ def summary(ds) -> dict[str, float]:
     reported sigma, and the models' and the truth's differences."""
     parts = {
         "motion's deviation, linear (17)": ("deviation_linear", "deviation_steady"),
-        "motion's deviation, nonlinear (8)": (
-            "deviation_nonlinear",
-            "deviation_steady",
-        ),
+        # (8) minus the steady offset of (17): the motion's part, plus the
+        # slow drift of the models' difference (the |v|^2/(gR) stiffness).
+        "nonlinear (8) - steady offset": ("deviation_nonlinear", "deviation_steady"),
         "reported sigma": ("deviation_sigma", None),
         "nonlinear - linear": ("deviation_nonlinear", "deviation_linear"),
         "smoothed - truth": ("deviation_linear", "deviation_truth"),
