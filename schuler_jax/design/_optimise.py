@@ -151,6 +151,18 @@ def _strong(x):
     return jnp.array(x, dtype=jnp.result_type(x)) if eqx.is_array(x) else x
 
 
+def _plain(tree):
+    """`tree`'s arrays as plain host-made arrays (same values, dtypes and
+    bits). A step of an objective evaluated over a device mesh (a
+    `RobustObjective`'s points) returns arrays that carry the mesh, and a
+    jitted function given them instead of plain arrays compiles again: the
+    second step would compile `_step` a second time (a third of the main job's
+    compilation)."""
+    return jax.tree.map(
+        lambda x: jnp.asarray(np.asarray(x)) if eqx.is_array(x) else x, tree
+    )
+
+
 @eqx.filter_jit
 def _value(loss, theta):
     return loss(theta)
@@ -310,7 +322,7 @@ def optimise(
                 if stop_after is not None and done >= stop_after:
                     save(k)
                     break
-                new_theta, new_state, _ = step(theta, state)
+                new_theta, new_state = _plain(step(theta, state)[:2])
                 value = float(loss_jit(new_theta))
                 if not np.isfinite(value):
                     raise FloatingPointError(
