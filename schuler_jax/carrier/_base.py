@@ -203,6 +203,35 @@ class AbstractMotion(eqx.Module):
         lat, lon_in = latlon(self.position(t))
         return east_north(lon_in, lat)[1]
 
+    def case_angular_velocity(self, t: ScalarLike) -> Vector3:
+        r"""Inertial angular velocity $\omega_{case}$ of the instrument's case
+        [rad/s]: the carrier's body axes (`forward`, left $= n\times$ forward,
+        up $= n$), which turn with the Earth, the transport over the sphere and
+        the heading, plus the roll and pitch of the carrier where the motion
+        has them (`Composite`). The rate a case-referenced damper acts against
+        (`GyroPendulum.damping_reference`) and a turn-rate cut-off of the
+        erection reads.
+
+        Default: the rate of the orthonormal frame
+        $(f, l, n)$ at A, $\omega = \tfrac12\sum_i b_i\times\dot b_i$
+        (exact for a rigid frame), by forward-mode differentiation of `n` and
+        `forward` (the latter made perpendicular to $n$). Its horizontal part
+        is exactly $n\times\dot n$, the rate of the non-twisting level frame;
+        its vertical part, $\omega\cdot n$, is the inertial yaw rate
+        ($\Omega\sin\varphi$ at rest, plus the turn rate).
+        """
+        t = jnp.asarray(t, dtype=float)
+
+        def frame(s):
+            n = self.n(s)
+            f = self.forward(s)
+            f = f - jnp.dot(f, n) * n
+            return n, f / jnp.linalg.norm(f)
+
+        (n, f), (nd, fd) = jax.jvp(frame, (t,), (jnp.ones_like(t),))
+        left, left_dot = jnp.cross(n, f), jnp.cross(nd, f) + jnp.cross(n, fd)
+        return 0.5 * (jnp.cross(f, fd) + jnp.cross(left, left_dot) + jnp.cross(n, nd))
+
     def twist(self, t: ScalarLike) -> Scalar:
         """Vertical angular velocity of the East/North axes at A,
         $w_z = (\\Omega + \\dot\\lambda)\\sin\\varphi$ [rad/s] (physics.md, section 1).
@@ -254,6 +283,17 @@ class AbstractMotion(eqx.Module):
         """
         del t
         return jnp.zeros((0, 2, 3)), jnp.zeros((0, 2, 3))
+
+    def harmonic_case_rates(self, t: ScalarLike) -> Array:
+        """The lines' part of `case_angular_velocity` at `t` [s], as
+        coefficients `(k, 2, 3)` [rad/s] of $\\cos\\omega_k t$, $\\sin\\omega_k t$
+        at the `harmonic_frequencies` (the same contract as
+        `harmonic_kinematics`: the coefficients and the rest vary on the
+        carrier's time scales). Default: zero coefficients (no line turns the
+        case)."""
+        del t
+        k = self.harmonic_frequencies().shape[0]
+        return jnp.zeros((k, 2, 3))
 
     def _psi_breakpoints(self) -> Array:
         """Times [s] where a profile of the motion is not analytic (quadrature
@@ -370,6 +410,12 @@ class AtRest(AbstractMotion):
 
     def undisturbed_reason(self) -> str | None:
         return "at rest (no manoeuvre, no perturbation)"
+
+    def case_angular_velocity(self, t: ScalarLike) -> Vector3:
+        r"""The Earth's rotation, $\Omega\hat z$ [rad/s] (the body axes are
+        East/North/up, fixed to the Earth)."""
+        w = self.earth.Omega * jnp.ones_like(jnp.asarray(t, dtype=float))
+        return jnp.stack([jnp.zeros_like(w), jnp.zeros_like(w), w])
 
     def twist(self, t: ScalarLike) -> Scalar:
         return (

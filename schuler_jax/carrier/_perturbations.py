@@ -69,6 +69,19 @@ class AbstractPerturbation(eqx.Module):
         """Whether the perturbation concretely moves nothing (all amplitudes
         zero); False where it cannot tell (traced values)."""
 
+    def angular_velocity(self, t: ScalarLike) -> Vector3:
+        """The rate at which the perturbation turns the carrier's body [rad/s],
+        in the carrier's body axes (forward, left, up): nonzero for a rotation
+        (`Roll`, `Pitch`), which turns the instrument's case with it
+        (`Composite.case_angular_velocity`). Default: zero (a translation)."""
+        return jnp.zeros(3) * jnp.asarray(t, dtype=float)
+
+    def harmonic_rates(self) -> Array:
+        r"""The lines of `angular_velocity` at the frequencies of
+        `harmonic_lines`: coefficients `(k, 2, 3)` [rad/s] (body axes) of
+        $\cos\omega_k t$, $\sin\omega_k t$. Default: zeros (no rotation)."""
+        return jnp.zeros(self.harmonic_lines()[1].shape)
+
     def harmonic_lines(self) -> tuple[Array, Array]:
         r"""The lines of the offset that `FastGyro` propagates exactly:
         angular frequencies $\omega_k$ [rad/s], shape `(k,)`, and coefficients
@@ -113,6 +126,30 @@ class AbstractRotation(AbstractPerturbation):
 
     def offset(self, t):
         return _rotated(self.lever, self.angle(t), self._axis)
+
+    def rate(self, t: ScalarLike) -> Scalar:
+        r"""$\dot\theta(t)$ [rad/s], in closed form."""
+        w = 2 * jnp.pi / self.period
+        return jnp.deg2rad(jnp.sum(self.amplitude * w * jnp.cos(w * t + self.phase)))
+
+    def angular_velocity(self, t: ScalarLike) -> Vector3:
+        r"""$\dot\theta$ about the rotation's body axis [rad/s] (body axes)."""
+        th = self.rate(t)
+        return jnp.zeros(3, dtype=th.dtype).at[self._axis].set(th)
+
+    def harmonic_rates(self) -> Array:
+        r"""The rate's lines: $\dot\theta = \sum_k a_k\omega_k
+        \cos(\omega_kt + \phi_k)$, each sine one line at its $\omega_k$
+        (coefficients $a_k\omega_k\cos\phi_k$, $-a_k\omega_k\sin\phi_k$ about
+        the body axis), exactly; for one sine the line $j = 1$ of
+        `harmonic_lines`, the higher harmonics zero."""
+        w, _ = self.harmonic_lines()
+        a = jnp.deg2rad(self.amplitude) * 2 * jnp.pi / self.period
+        coef = jnp.stack([a * jnp.cos(self.phase), -a * jnp.sin(self.phase)], -1)
+        if self.amplitude.shape[0] == 1:
+            coef = jnp.zeros((w.shape[0], 2)).at[0].set(coef[0])
+        axis = jnp.zeros(3).at[self._axis].set(1.0)
+        return coef[:, :, None] * axis[None, None, :]
 
     def harmonic_lines(self) -> tuple[Array, Array]:
         r"""The rotation's lines. The offset is
@@ -460,6 +497,21 @@ class Composite(AbstractMotion):
         """The carrier's (the perturbations are smooth)."""
         return self.carrier.breakpoints()
 
+    def case_angular_velocity(self, t: ScalarLike) -> Vector3:
+        r"""The carrier's (`AbstractMotion.case_angular_velocity`) plus the
+        perturbations' rotations, $\sum_p B\,\omega_p$ ($B$: the carrier's
+        body axes at its point, `AbstractPerturbation.angular_velocity` in
+        them) [rad/s]. Exact for one rotation (the case's attitude is
+        $B(t)R(\theta(t))$ and $R(\theta)$ keeps its axis); for a roll and a
+        pitch together the sum is first order in the angles, as the offsets'
+        sum is."""
+        t = jnp.asarray(t, dtype=float)
+        w = self.carrier.case_angular_velocity(t)
+        body = [p.angular_velocity(t) for p in self.perturbations if p.frame == "body"]
+        if not body:
+            return w
+        return w + self._axes(t)[0] @ sum(body[1:], body[0])
+
     def _lined(self):
         """`(perturbation, omega, P)` of each perturbation with lines
         (`AbstractPerturbation.harmonic_lines`, evaluated once)."""
@@ -527,6 +579,19 @@ class Composite(AbstractMotion):
                 )
             )
         return jnp.concatenate(Vs), jnp.concatenate(As)
+
+    def harmonic_case_rates(self, t: ScalarLike) -> Array:
+        """The carrier's, then each lined perturbation's rate lines
+        (`AbstractPerturbation.harmonic_rates`) through the carrier's body
+        axes $B(t)$ (an angular velocity is not differentiated: $BQ$)."""
+        rates = [self.carrier.harmonic_case_rates(t)]
+        lined = self._lined()
+        if lined:
+            B = self._axes(jnp.asarray(t, dtype=float))
+            for p, _, _ in lined:
+                b = B[1] if p.frame == "geographic" else B[0]
+                rates.append(p.harmonic_rates() @ b.T)
+        return jnp.concatenate(rates)
 
     def _dlon_sinlat(self, t):
         lat_c, lon_c = latlon(self.carrier.position(t))
