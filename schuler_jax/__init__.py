@@ -142,6 +142,7 @@ from .gyro import (
     ClosedFormSolution as ClosedFormSolution,
     ConstantStepsWithBreakpoints as ConstantStepsWithBreakpoints,
     FastGyro as FastGyro,
+    GyroDrift as GyroDrift,
     GyroField as GyroField,
     GyroPendulum as GyroPendulum,
     LinearModelWarning as LinearModelWarning,

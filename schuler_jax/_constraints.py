@@ -129,9 +129,14 @@ class Constraint:
 
     def holds(self, owner, changes: Mapping | None = None):
         """Whether the field of `owner` (or `changes[name]`) is allowed:
-        elementwise, traceable (a boolean array under jit and vmap)."""
+        elementwise, traceable (a boolean array under jit and vmap); true for
+        an optional field that is `None` (absent)."""
         changes = changes or {}
         x = _value(self.name, owner, changes)
+        if x is None:
+            # An optional field left out (e.g. a design without a cut-off):
+            # nothing to check.
+            return jnp.asarray(True)
         lo, hi = self.bounds(owner, changes)
         above = x >= lo if self.low_inclusive else x > lo
         below = x <= hi if self.high_inclusive else x < hi

@@ -81,7 +81,7 @@ from .._x64 import ensure_x64
 from ..carrier import (
     AbstractMotion,
 )
-from ..gyro import GyroPendulum, VelocityMeasurementError
+from ..gyro import GyroDrift, GyroPendulum, VelocityMeasurementError
 from ._base import AbstractObjective
 
 MODELS = ("linear", "nonlinear")
@@ -144,6 +144,11 @@ class TimeScenario(eqx.Module):
         that carries none (e.g. `AtRest` with itself as reference: the
         deviation the measurement error alone causes). It acts only through
         `velocity_correction` $s > 0$.
+    - `drift`: optional `GyroDrift`, a disturbing torque on the gyro (e.g. a
+        seeded `GyroDrift.gauss_markov` realisation): as `measurement_error`,
+        applied to the motion's run only, so the deviation the objective sees
+        includes the drift's response; a scenario with a nonzero drift
+        carries a disturbance on any motion.
 
     Bad windows (`t_start < t0`, `t_end <= t_start`, non-finite) raise
     `ValueError` here, before any simulation.
@@ -156,6 +161,7 @@ class TimeScenario(eqx.Module):
     memory: Array | None
     reference: AbstractMotion | None
     measurement_error: VelocityMeasurementError | None
+    drift: GyroDrift | None
     n: int = eqx.field(static=True)
 
     def __init__(
@@ -167,6 +173,7 @@ class TimeScenario(eqx.Module):
         memory: ScalarLike | None = None,
         reference: AbstractMotion | None = None,
         measurement_error: VelocityMeasurementError | None = None,
+        drift: GyroDrift | None = None,
     ):
         ensure_x64()
         if measurement_error is not None and not isinstance(
@@ -176,6 +183,8 @@ class TimeScenario(eqx.Module):
                 "`measurement_error` must be a VelocityMeasurementError or None, "
                 f"got {measurement_error!r}."
             )
+        if drift is not None and not isinstance(drift, GyroDrift):
+            raise ValueError(f"`drift` must be a GyroDrift or None, got {drift!r}.")
         for what, m in (("motion", motion), ("reference", reference)):
             if not isinstance(m, AbstractMotion) and not (
                 what == "reference" and m is None
@@ -214,14 +223,16 @@ class TimeScenario(eqx.Module):
         self.memory = memory
         self.reference = reference
         self.measurement_error = measurement_error
+        self.drift = drift
         self.n = int(n)
 
     def undisturbed_reason(self) -> str | None:
         """Why the scenario carries no disturbance (None if it carries one):
-        its motion's reason, unless it declares a nonzero measurement error."""
-        err = self.measurement_error
-        if err is not None and not err.is_zero():
-            return None
+        its motion's reason, unless it declares a nonzero measurement error
+        or drift."""
+        for source in (self.measurement_error, self.drift):
+            if source is not None and not source.is_zero():
+                return None
         return self.motion.undisturbed_reason()
 
     @property
@@ -389,27 +400,30 @@ class TimeObjective(AbstractObjective):
             else diffrax.RecursiveCheckpointAdjoint()
         )
 
-        def term(motion, err):
-            return model(design, motion, s, self, adjoint, err)
+        def term(motion, sources):
+            return model(design, motion, s, self, adjoint, *sources)
 
-        err = s.measurement_error
+        sources = (s.measurement_error, s.drift)
         if s.reference is None:
-            return term(s.motion, err)
+            return term(s.motion, sources)
         pair = _stack_pair(s.motion, s.reference)
         if pair is None:
-            # The reference's corrector measures the velocity exactly.
-            return term(s.motion, err) - term(s.reference, None)
+            # The reference's corrector measures the velocity exactly, and
+            # its gyro does not drift.
+            return term(s.motion, sources) - term(s.reference, (None, None))
         # Same pytree structure: ONE batched simulation of both (half the
         # compile time of two, and one set of steps under a constant dt); the
-        # reference's measurement error is the zero one of the same structure.
+        # reference's measurement error and drift are the zero ones of the
+        # same structure.
         dynamic, static = pair
-        if err is None:
-            a2 = jax.vmap(lambda dyn: term(eqx.combine(dyn, static), None))(dynamic)
-        else:
-            errs = jax.tree.map(lambda a, b: jnp.stack([a, b]), err, err.zero())
-            a2 = jax.vmap(lambda dyn, e: term(eqx.combine(dyn, static), e))(
-                dynamic, errs
-            )
+        paired = jax.tree.map(
+            lambda a, b: jnp.stack([a, b]),
+            sources,
+            tuple(None if x is None else x.zero() for x in sources),
+        )
+        a2 = jax.vmap(lambda dyn, src: term(eqx.combine(dyn, static), src))(
+            dynamic, paired
+        )
         return a2[0] - a2[1]
 
     def terms(
@@ -545,7 +559,7 @@ def _controller(obj) -> dict[str, Any]:
 
 
 def _linear_acceleration_term(
-    design, motion, s: TimeScenario, obj, adjoint, measurement_error
+    design, motion, s: TimeScenario, obj, adjoint, measurement_error, drift
 ) -> Array:
     """`LinearSolution.acceleration_term` of (17) at the window's samples, from
     the quasi-steady state at `s.t0` (with the measurement error's response)."""
@@ -561,6 +575,7 @@ def _linear_acceleration_term(
         max_steps=obj.max_steps,
         adjoint=adjoint,
         measurement_error=measurement_error,
+        drift=drift,
         **_controller(obj),
         **kw,
     )
@@ -568,7 +583,7 @@ def _linear_acceleration_term(
 
 
 def _nonlinear_acceleration_term(
-    design, motion, s: TimeScenario, obj, adjoint, measurement_error
+    design, motion, s: TimeScenario, obj, adjoint, measurement_error, drift
 ) -> Array:
     """$a_{NL} = d_{NL} - iH_0v_{EN}/(Rk)$ (module docstring; with the torques
     the velocity term is `velocity_term`'s $i(1 - s)H_0v_{EN}/(R(k - i\\kappa))$)
@@ -592,6 +607,7 @@ def _nonlinear_acceleration_term(
         e0=e0,
         edot0=edot0,
         measurement_error=measurement_error,
+        drift=drift,
     )
     v = jax.vmap(motion.velocity)(ts)
     v_en = jax.lax.complex(

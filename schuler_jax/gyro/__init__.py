@@ -2,7 +2,9 @@
 (1966) (modes (18)/(19), tuning (11), (25), (26)), the linear model (17) in
 its three forms, the nonlinear model (8) with the fast-gyro solver, and the
 comparison of the two; with the damping, erection and velocity correction of
-real instruments in every one of them (physics.md, section 1b).
+real instruments in every one of them (physics.md, section 1b), and the
+error sources of how an instrument is built: its drift (`GyroDrift`), a
+case-referenced damper and the erection's logic (physics.md, section 1c).
 """
 
 from ._closed_forms import (
@@ -27,6 +29,9 @@ from ._compare import (
 )
 from ._design import (
     GyroPendulum as GyroPendulum,
+)
+from ._drift import (
+    GyroDrift as GyroDrift,
 )
 from ._fast_gyro import (
     AbstractSplitField as AbstractSplitField,

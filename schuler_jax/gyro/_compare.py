@@ -62,6 +62,7 @@ from ..carrier import AbstractMotion
 from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
+from ._drift import GyroDrift
 from ._initial import nonlinear_initial_state
 from ._linear import _default_dt0, _Field, _initial_state
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
@@ -157,6 +158,7 @@ def compare_models(
     max_steps: int = 2**20,
     throw: bool = True,
     measurement_error: VelocityMeasurementError | None = None,
+    drift: GyroDrift | None = None,
 ) -> ModelComparison:
     """Run the nonlinear model (8) and the linear model (17) on one scenario,
     from the same initial state, and split their difference into the effects
@@ -181,9 +183,13 @@ def compare_models(
     - `max_steps`, `throw`: as diffrax; with `throw=True` a failed solve raises.
     - `measurement_error`: the corrector's velocity measurement error
         (`VelocityMeasurementError`), the same in both models, or `None`.
+    - `drift`: a disturbing torque on the gyro (`GyroDrift`), the same in both
+        models, or `None`.
 
     The design's damping, erection and velocity correction act in both models
-    (module docstring), so the split stays exact.
+    (module docstring), and so does how it is built (the damping reference,
+    the erection's logic and level lag, each linear model starting its lag
+    on its own reading), so the split stays exact.
 
     **Returns:** a `ModelComparison`.
     """
@@ -215,6 +221,7 @@ def compare_models(
         max_steps,
         throw,
         measurement_error,
+        drift,
     )
 
 
@@ -233,6 +240,7 @@ def _compare(
     max_steps,
     throw,
     measurement_error,
+    drift,
 ):
     earth = motion.earth
     t0, t1 = ts[0], ts[-1]
@@ -256,8 +264,11 @@ def _compare(
                 psi0,
             ]
         )
+        field = _Field(design, motion, switches, measurement_error, drift)
+        if design.level_lag is not None:
+            y0 = jnp.concatenate([y0, field.initial_level(t0, y0)])
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(_Field(design, motion, switches, measurement_error)),
+            diffrax.ODETerm(field),
             linear_solver,
             t0,
             t1,
@@ -300,6 +311,7 @@ def _compare(
         max_steps=max_steps,
         throw=throw,
         measurement_error=measurement_error,
+        drift=drift,
         **kwargs,
     )
     speed = jax.vmap(lambda t: jnp.linalg.norm(motion.velocity(t)))(ts)

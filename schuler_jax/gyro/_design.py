@@ -1,14 +1,18 @@
 """Parameters of a gyro-pendulum (Lotkreisel) or body pendulum, with the three
-torques of real gyro verticals (physics.md, section 1b)."""
+torques of real gyro verticals (physics.md, section 1b), the reference its
+damper acts against and its erection as it is built (physics.md 1c)."""
 
 import math
+from typing import Any
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
+from jax.core import Tracer
 
-from .._constraints import Constraint
+from .._constraints import Constraint, constraints_of
 from .._custom_types import Scalar, ScalarLike
-from .._validate import constrained, finite
+from .._validate import ParameterTypeError, constrained, finite
 
 
 class GyroPendulum(eqx.Module):
@@ -59,9 +63,57 @@ class GyroPendulum(eqx.Module):
         the measurement error, `VelocityMeasurementError`, time domain only). Linear:
         the velocity term $i(H_0/R)v$ of (17) becomes $i(1 - s)(H_0/R)v$.
 
-    Every field is a float64 scalar array, so a design can be differentiated
-    (`jax.grad`) and batched: build a batch with
-    `jax.vmap(lambda z: GyroPendulum(m, A, C, z, H0))(z_values)`.
+    How the instrument is built (physics.md 1c). Every one defaults to the
+    ideal of 1b, and then every number above stays as it is; the time-domain
+    models (`simulate_nonlinear`, `simulate_linear`, the time objectives)
+    carry them all, `linear_closed_form` and the frequency domain only the
+    damping reference (the erection there is the linear gain, and they say so):
+
+    - `damping_reference`: what the damper acts against (static): `"level"`
+        (default) the non-twisting level frame, $n\times\\dot n$: an active,
+        level-referenced damper; `"case"` the instrument's case, whose
+        horizontal angular velocity is the carrier's attitude rate (roll,
+        pitch; `AbstractMotion.case_angular_velocity`): a passive fluid
+        damper. Linear: the forcing $-ic(\\omega_{case} - n\times\\dot n)$ on
+        the right of (17), a roll $\theta$ about the forward axis $f$ giving
+        $-ic\\dot\theta f$ (`schuler_jax.gyro._torques`).
+    - `erection_axis_limit`: per-axis saturation $\\delta_a$ of the erection
+        [rad], $> 0$ or `inf`, or `None` (default: none): each level reads
+        the tilt along one of the case's axes (forward, left), and its
+        command is clipped to $\\pm\\delta_a$ (a square, where
+        `erection_limit` is a circle).
+    - `erection_cutoff_acceleration`: the erection is cut off where the
+        horizontal specific force $|\\dot v_h|$ exceeds it [m/s^2], $> 0$ or
+        `inf`, or `None` (default: never). At rest the Earth's centripetal
+        acceleration alone is $\\Omega^2R\\sin\varphi\\cos\varphi$ (0.017
+        m/s^2 at 45 deg): set it above that.
+    - `erection_cutoff_turn_rate`: the erection is cut off where the case's
+        inertial yaw rate $|\\omega_{case}\\cdot n|$ exceeds it [rad/s],
+        $> 0$ or `inf`, or `None` (default: never).
+    - `erection_switch_width`: the width $w$ of the smooth switches (static)
+        [-], in $(0, 1]$ (default 0.05): a cut-off's gate falls from 0.99 at
+        about $(1 - w)$ times its threshold to 0.01 at $(1 + w)$ times it (a
+        logistic in the squared ratio: analytic, so objectives through it
+        are smooth; for $w = 0.05$ it is 1 to round-off below 0.5 of the
+        threshold), and the start-up gain hands over to the running gain
+        between $(1 \\mp w)$ times `startup_duration`.
+    - `level_lag`: the first-order lag $T_L$ of the levels [s], $> 0$, or
+        `None` (default: none): the erection acts on the levels' filtered
+        reading $y$, $T_L\\dot y = \tau - y$ ($\tau$ the tilt they read, in
+        the case's axes). This adds $y$ to the models' state (started on
+        the reading at `t0`).
+    - `startup_erection`, `startup_duration`: a start-up mode, both or
+        neither (default `None`: none): the gain is `startup_erection`
+        $\\kappa_s$ [N m/rad], $\\ge 0$, for the first `startup_duration`
+        $T_s$ [s], $> 0$, after the instrument is switched on at $t = 0$
+        (the motion's time origin), then `erection`.
+
+    Every numeric field is a float64 scalar array, so a design can be
+    differentiated (`jax.grad`) and batched: build a batch with
+    `jax.vmap(lambda z: GyroPendulum(m, A, C, z, H0))(z_values)`. A field
+    that is `None` is absent from the pytree: its model terms are not
+    built at all (designs batch together when they agree on which are
+    `None`; use `inf` for a cut-off or limit that never acts).
     """
 
     # Allowed ranges and units, stated once (`constraints_of`): the constructor,
@@ -88,7 +140,33 @@ class GyroPendulum(eqx.Module):
             "[0, 2]",
             "velocity corrector gain s; 0: no corrector, 1: perfect",
         ),
+        "erection_axis_limit": (
+            "rad",
+            "(0, inf]",
+            "per-axis (square) saturation of the erection; inf: none",
+        ),
+        "erection_cutoff_acceleration": (
+            "m/s^2",
+            "(0, inf]",
+            "horizontal specific force above which the erection is cut off",
+        ),
+        "erection_cutoff_turn_rate": (
+            "rad/s",
+            "(0, inf]",
+            "yaw rate of the case above which the erection is cut off",
+        ),
+        "erection_switch_width": (
+            "1",
+            "(0, 1]",
+            "relative width of the erection's smooth switches",
+        ),
+        "level_lag": ("s", "(0, inf)", "first-order lag of the erection's levels"),
+        "startup_erection": ("N m/rad", "[0, inf)", "erection gain at start-up"),
+        "startup_duration": ("s", "(0, inf)", "duration of the start-up gain"),
     }
+
+    # What the damper acts against (`damping_reference`).
+    DAMPING_REFERENCES = ("level", "case")
 
     m: Scalar
     A: Scalar
@@ -99,6 +177,14 @@ class GyroPendulum(eqx.Module):
     erection: Scalar
     erection_limit: Scalar
     velocity_correction: Scalar
+    erection_axis_limit: Scalar | None
+    erection_cutoff_acceleration: Scalar | None
+    erection_cutoff_turn_rate: Scalar | None
+    level_lag: Scalar | None
+    startup_erection: Scalar | None
+    startup_duration: Scalar | None
+    damping_reference: str = eqx.field(static=True)
+    erection_switch_width: float = eqx.field(static=True)
 
     def __init__(
         self,
@@ -112,6 +198,14 @@ class GyroPendulum(eqx.Module):
         erection: ScalarLike = 0.0,
         erection_limit: ScalarLike = math.inf,
         velocity_correction: ScalarLike = 0.0,
+        damping_reference: str = "level",
+        erection_axis_limit: ScalarLike | None = None,
+        erection_cutoff_acceleration: ScalarLike | None = None,
+        erection_cutoff_turn_rate: ScalarLike | None = None,
+        erection_switch_width: float = 0.05,
+        level_lag: ScalarLike | None = None,
+        startup_erection: ScalarLike | None = None,
+        startup_duration: ScalarLike | None = None,
     ):
         # Each field against its constraint; C last, its range needs m, A, z_M.
         self.m = constrained(GyroPendulum, "m", m)
@@ -127,6 +221,37 @@ class GyroPendulum(eqx.Module):
         self.velocity_correction = constrained(
             GyroPendulum, "velocity_correction", velocity_correction
         )
+        if damping_reference not in GyroPendulum.DAMPING_REFERENCES:
+            raise ValueError(
+                f"`damping_reference` must be one of "
+                f"{GyroPendulum.DAMPING_REFERENCES} (what the damper acts "
+                "against: 'level', the non-twisting level frame, an active "
+                f"damper; 'case', the carrier's case, a passive one), got "
+                f"{damping_reference!r}."
+            )
+        self.damping_reference = damping_reference
+        self.erection_axis_limit = _optional("erection_axis_limit", erection_axis_limit)
+        self.erection_cutoff_acceleration = _optional(
+            "erection_cutoff_acceleration", erection_cutoff_acceleration
+        )
+        self.erection_cutoff_turn_rate = _optional(
+            "erection_cutoff_turn_rate", erection_cutoff_turn_rate
+        )
+        # Static (a declaration of the switches' shape, not a design variable):
+        # checked eagerly against its constraint.
+        self.erection_switch_width = _static(
+            "erection_switch_width", erection_switch_width
+        )
+        self.level_lag = _optional("level_lag", level_lag)
+        if (startup_erection is None) != (startup_duration is None):
+            raise ValueError(
+                "`startup_erection` and `startup_duration` go together (the "
+                "start-up gain [N m/rad] and how long it runs [s]): give both "
+                f"or neither; got startup_erection={startup_erection!r}, "
+                f"startup_duration={startup_duration!r}."
+            )
+        self.startup_erection = _optional("startup_erection", startup_erection)
+        self.startup_duration = _optional("startup_duration", startup_duration)
 
     @classmethod
     def from_rotor(
@@ -144,6 +269,7 @@ class GyroPendulum(eqx.Module):
         erection: ScalarLike = 0.0,
         erection_limit: ScalarLike = math.inf,
         velocity_correction: ScalarLike = 0.0,
+        **built,
     ) -> "GyroPendulum":
         """A gyro-pendulum from its rotor and housing, with $H_0 = C_R \\Omega_R$.
 
@@ -161,6 +287,9 @@ class GyroPendulum(eqx.Module):
         - `z_M`: distance of the common centre of mass below A [m].
         - `damping`, `erection`, `erection_limit`, `velocity_correction`: the
             torques of real instruments, as in the constructor.
+        - `built`: how the instrument is built (`damping_reference`, the
+            erection's `erection_axis_limit`, cut-offs, `level_lag`, start-up),
+            keywords of the constructor.
         """
         # Each part alone, so that a housing cannot make up for a bad rotor.
         vals = {}
@@ -185,6 +314,7 @@ class GyroPendulum(eqx.Module):
             erection=erection,
             erection_limit=erection_limit,
             velocity_correction=velocity_correction,
+            **built,
         )
 
     @classmethod
@@ -210,6 +340,23 @@ class GyroPendulum(eqx.Module):
         )
 
     @property
+    def has_erection_logic(self) -> bool:
+        """Whether the erection is more than the gain and circular limit of
+        1b (an axis limit, a cut-off, a level lag or a start-up mode: the
+        time domain's; `linear_closed_form` and the frequency domain leave
+        them out). Structural (which fields are not `None`), so static."""
+        return any(
+            getattr(self, f) is not None
+            for f in (
+                "erection_axis_limit",
+                "erection_cutoff_acceleration",
+                "erection_cutoff_turn_rate",
+                "level_lag",
+                "startup_erection",
+            )
+        )
+
+    @property
     def undamped(self):
         """Whether the modes are Magnus's (no damping, no erection): then the
         roots of the characteristic equation are real (or a conjugate pair)."""
@@ -217,7 +364,7 @@ class GyroPendulum(eqx.Module):
 
     def replace(self, **fields) -> "GyroPendulum":
         """A copy with some fields changed (and validated again), e.g. `replace(z_M=z)`."""
-        kw = dict(
+        kw: dict[str, Any] = dict(
             m=self.m,
             A=self.A,
             C=self.C,
@@ -227,6 +374,14 @@ class GyroPendulum(eqx.Module):
             erection=self.erection,
             erection_limit=self.erection_limit,
             velocity_correction=self.velocity_correction,
+            damping_reference=self.damping_reference,
+            erection_axis_limit=self.erection_axis_limit,
+            erection_cutoff_acceleration=self.erection_cutoff_acceleration,
+            erection_cutoff_turn_rate=self.erection_cutoff_turn_rate,
+            erection_switch_width=self.erection_switch_width,
+            level_lag=self.level_lag,
+            startup_erection=self.startup_erection,
+            startup_duration=self.startup_duration,
         )
         unknown = set(fields) - set(kw)
         if unknown:
@@ -236,6 +391,36 @@ class GyroPendulum(eqx.Module):
             )
         kw.update(fields)
         return GyroPendulum(**kw)
+
+
+def _static(name: str, value) -> float:
+    """A static field (a Python float, part of the pytree's structure),
+    checked on the host against the field's constraint, also under `jit`."""
+    if isinstance(value, Tracer):
+        raise ValueError(
+            f"`{name}` is static (it sets the model's structure): give a "
+            "number, not a traced value."
+        )
+    if isinstance(value, str | bytes | bool | np.bool_) or value is None:
+        raise ParameterTypeError(
+            f"`{name}` must be a real number [float], got {value!r} "
+            f"({type(value).__name__})."
+        )
+    x = np.asarray(value, dtype=np.float64)
+    if x.shape != ():
+        raise ValueError(f"`{name}` must be a scalar, got shape {x.shape}.")
+    c = constraints_of(GyroPendulum)[name]
+    if not bool(c.holds(None, {name: x})):
+        raise ValueError(
+            f"`{name}` must be finite and {c.words} ({c.description}); got {float(x)}."
+        )
+    return float(x)
+
+
+def _optional(name: str, value):
+    """A field that may be absent: `None` stays `None` (the feature is not
+    built), a value is checked against the field's constraint."""
+    return None if value is None else constrained(GyroPendulum, name, value)
 
 
 # The parts of `from_rotor`, each checked alone (their sums are the design's).

@@ -216,15 +216,17 @@ def _split_field(terms, harmonic: bool):
 
 
 def _project(y0, y1):
-    """Orthogonal projection of the gyro state `y1 = (e, H)` onto the
+    """Orthogonal projection of the gyro state `y1 = (e, H, ...)` onto the
     invariants of `y0`: $|e_1| = |e_0|$, then $H_1 \\cdot e_1 = H_0 \\cdot e_0$
-    (H moved along e only, which is the shortest move at fixed e)."""
-    e0, H0 = y0
-    e1, H1 = y1
+    (H moved along e only, which is the shortest move at fixed e). Further
+    parts of the state (an instrument's own states, e.g. a level's lag) are
+    left as they are."""
+    e0, H0 = y0[0], y0[1]
+    e1, H1 = y1[0], y1[1]
     e1 = e1 * (jnp.linalg.norm(e0) / jnp.linalg.norm(e1))
     c = jnp.dot(H0, e0)
     H1 = H1 + ((c - jnp.dot(H1, e1)) / jnp.dot(e1, e1)) * e1
-    return (e1, H1)
+    return (e1, H1, *y1[2:])
 
 
 class _ExpRosenbrockInterpolation(AbstractLocalInterpolation):
@@ -285,7 +287,8 @@ class FastGyro(AbstractAdaptiveSolver):
 
     - `project`: project the state onto $|e| = |e_0|$, $H \\cdot e = H_0 \\cdot
         e_0$ after every step (default `True`). The state must then be the
-        pair `(e, H)` of 3-vectors. With `False` the solver is a plain
+        pair `(e, H)` of 3-vectors, optionally followed by further states
+        (a level's lag), which are not projected. With `False` the solver is a plain
         `exprb43` for any ODE $y' = f(t, y)$.
     - `harmonic`: propagate the harmonic lines that an `AbstractSplitField`
         reports (`harmonic_frequencies`; `GyroField` and the linear model's
@@ -334,13 +337,15 @@ class FastGyro(AbstractAdaptiveSolver):
         if self.project:
             ok = (
                 isinstance(y0, tuple)
-                and len(y0) == 2
-                and all(jnp.shape(v) == (3,) for v in y0)
+                and len(y0) >= 2
+                and all(jnp.shape(v) == (3,) for v in y0[:2])
             )
             if not ok:
                 raise ValueError(
                     "`FastGyro(project=True)` needs the state `(e, H)`, a pair of "
-                    "3-vectors; use `FastGyro(project=False)` for other ODEs."
+                    "3-vectors (optionally followed by further states that it "
+                    "leaves unprojected); use `FastGyro(project=False)` for "
+                    "other ODEs."
                 )
         return None
 

@@ -38,10 +38,17 @@ from ..carrier import AbstractMotion, harmonic_phasors, harmonic_sum
 from ._arguments import check_arguments
 from ._closed_forms import modes, stiffness
 from ._design import GyroPendulum
+from ._drift import GyroDrift
 from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import quasi_steady_state, velocity_term
 from ._stepping import with_breakpoints
-from ._torques import VelocityMeasurementError, linear_torque
+from ._torques import (
+    VelocityMeasurementError,
+    extras,
+    linear_level_reading,
+    linear_torque,
+    unpack_extras,
+)
 
 # Documented validity range of (17): |d| and |v|/sqrt(gR) must be small. Past
 # these, terms of relative size |d|^2 and |v|^2/(gR) that (17) drops exceed
@@ -76,6 +83,8 @@ class LinearSolution(eqx.Module):
     - `max_deviation`: $\\max|d|$ [rad].
     - `result`: the diffrax result (success or why not).
     - `stats`: diffrax statistics (number of steps, ...).
+    - `level`: the levels' filtered reading, forward + i left in the case's
+        axes [rad], with a `level_lag`; else `None`.
     """
 
     ts: Float[Array, " times"]
@@ -89,6 +98,7 @@ class LinearSolution(eqx.Module):
     max_deviation: Scalar
     result: diffrax.RESULTS
     stats: dict
+    level: Complex[Array, " times"] | None = None
 
     @property
     def d_east_north(self) -> Complex[Array, " times"]:
@@ -193,6 +203,39 @@ def _east_north_kinematics(motion: AbstractMotion, t, rva=None):
     )
 
 
+def linear_extra_kinematics(
+    motion: AbstractMotion, t, names: tuple, drift: GyroDrift | None, pos=None
+) -> Float[Array, " k"]:
+    r"""The time-only inputs `names` (`_torques.extras`) that the built
+    instrument's torques need in (17), packed real, in East/North axes: the
+    time [s]; the case's angular velocity (East, North, up) [rad/s]
+    (`AbstractMotion.case_angular_velocity`); its forward axis (East, North,
+    normalised); the drift torque (East, North) [N m]. `pos`: A's inertial
+    position if the caller has it."""
+    t = jnp.asarray(t, dtype=float)
+    r = motion.position(t) if pos is None else pos
+    lat, lon = latlon(r)
+    east, north = east_north(lon, lat)
+    parts = []
+    if "t" in names:
+        parts.append(t[None])
+    if "omega" in names:
+        w = motion.case_angular_velocity(t)
+        parts.append(jnp.stack([w @ east, w @ north, w @ jnp.cross(east, north)]))
+    if "forward" in names or "drift" in names:
+        f = motion.forward(t)
+        fe, fn = f @ east, f @ north
+        norm = jnp.sqrt(fe**2 + fn**2)
+        fe, fn = fe / norm, fn / norm
+        if "forward" in names:
+            parts.append(jnp.stack([fe, fn]))
+        if "drift" in names:
+            assert drift is not None  # `extras` names it only with a drift
+            m = drift.east_north(t, jax.lax.complex(fe, fn))
+            parts.append(jnp.stack([m.real, m.imag]))
+    return jnp.concatenate(parts) if parts else jnp.zeros((0,))
+
+
 def _has_own_horizontal(motion: AbstractMotion) -> bool:
     """Whether the motion gives its transported-frame kinematics itself (a
     closed form, e.g. `AtRest`, or user-supplied forcing): then use it."""
@@ -270,6 +313,15 @@ class _Field(AbstractSplitField):
     motion: AbstractMotion
     switches: Float[Array, " 3"] | None = None
     measurement_error: VelocityMeasurementError | None = None
+    drift: GyroDrift | None = None
+
+    def _extras(self) -> tuple:
+        return extras(self.design, self.drift)
+
+    def _extra_start(self) -> int:
+        """Where the built instrument's extras start in `kinematics`."""
+        n = 5 + (5 if self.switches is not None else 0)
+        return n + (2 if self.measurement_error is not None else 0)
 
     def kinematics(self, t):
         """The forcing of (17) at `t`, packed real: Re, Im of the inertial
@@ -282,8 +334,10 @@ class _Field(AbstractSplitField):
         return self._kinematics(t)
 
     def _kinematics(self, t, rva=None):
-        """`kinematics`, with A's inertial position, velocity and acceleration
-        `rva` if the caller has them (traced once, not twice)."""
+        r"""`kinematics`, with A's inertial position, velocity and acceleration
+        `rva` if the caller has them (traced once, not twice). Then the
+        built instrument's extras (`linear_extra_kinematics`; turned to the
+        transported frame for a motion with its own `horizontal`, as $\delta v$)."""
         psi = jnp.zeros(())
         own = _has_own_horizontal(self.motion)
         if own:
@@ -299,7 +353,15 @@ class _Field(AbstractSplitField):
             if own:
                 dv = cis(-psi) * dv
             parts += [dv.real, dv.imag]
-        return jnp.stack(parts)
+        kin = jnp.stack(parts)
+        names = self._extras()
+        if not names:
+            return kin
+        pos = None if rva is None else rva[0]
+        more = linear_extra_kinematics(self.motion, t, names, self.drift, pos)
+        if own:
+            more = _turn_extras(names, more, cis(-psi))
+        return jnp.concatenate([kin, more])
 
     def harmonic_frequencies(self) -> Float[Array, " k"]:
         """The motion's harmonic lines [rad/s], which `FastGyro` propagates
@@ -343,16 +405,50 @@ class _Field(AbstractSplitField):
         ve, vn = V @ en[0] + dEN[..., 0, :] @ v, V @ en[1] + dEN[..., 1, :] @ v
         ae, an = Acc @ en[0] + dEN[..., 0, :] @ a, Acc @ en[1] + dEN[..., 1, :] @ a
         parts = [ae, an, ve, vn]
-        if _has_own_horizontal(self.motion):
+        i = self._omega_index()
+        if i is not None:
+            # The case's rotation lines (East, North, up), the axes moved by
+            # the lines' displacement as above.
+            Q = m.harmonic_case_rates(t)
+            w = m.case_angular_velocity(t) - harmonic_sum(Q, u)
+            up = jnp.cross(en[0], en[1])
+            parts += [
+                Q @ en[0] + dEN[..., 0, :] @ w,
+                Q @ en[1] + dEN[..., 1, :] @ w,
+                Q @ up,
+            ]
+        own = _has_own_horizontal(self.motion)
+        if own:
             # Its kinematics are in the transported frame: turn by -psi.
             psi = self.motion.horizontal(t).psi
             c, s = jnp.cos(psi), jnp.sin(psi)
-            ae, an, ve, vn = parts
-            parts = [c * ae + s * an, c * an - s * ae, c * ve + s * vn, c * vn - s * ve]
+            ae, an, ve, vn = parts[:4]
+            turned = [
+                c * ae + s * an,
+                c * an - s * ae,
+                c * ve + s * vn,
+                c * vn - s * ve,
+            ]
+            if i is not None:
+                we, wn = parts[4:6]
+                turned += [c * we + s * wn, c * wn - s * we, parts[6]]
+            parts = turned
         rest = kin.at[:4].add(
-            -jnp.stack([jnp.sum(x * u) for x in parts[2:] + parts[:2]])
+            -jnp.stack([jnp.sum(x * u) for x in parts[2:4] + parts[:2]])
         )
+        if i is not None:
+            rest = rest.at[i : i + 3].add(
+                -jnp.stack([jnp.sum(x * u) for x in parts[4:]])
+            )
         return jnp.concatenate([rest] + [x.reshape(-1) for x in parts])
+
+    def _omega_index(self) -> int | None:
+        """Where the case's angular velocity (East, North, up) sits in
+        `kinematics`, if there (lines only without `switches`)."""
+        names = self._extras()
+        if "omega" not in names or self.switches is not None:
+            return None
+        return self._extra_start() + (1 if "t" in names else 0)
 
     def with_harmonics(self, hkin, u) -> Float[Array, " n"]:
         """The packed `kinematics` from `harmonic_kinematics` and the lines'
@@ -361,53 +457,104 @@ class _Field(AbstractSplitField):
         k = u.shape[0]
         if k == 0:
             return hkin
-        n = hkin.shape[0] - 8 * k
-        ae, an, ve, vn = (
-            hkin[n + 2 * k * i : n + 2 * k * (i + 1)].reshape(k, 2) for i in range(4)
-        )
+        i = self._omega_index()
+        n_parts = 4 if i is None else 7
+        n = hkin.shape[0] - 2 * n_parts * k
+        parts = [
+            hkin[n + 2 * k * j : n + 2 * k * (j + 1)].reshape(k, 2)
+            for j in range(n_parts)
+        ]
+        ae, an, ve, vn = parts[:4]
         lines = jnp.stack([jnp.sum(x * u) for x in (ve, vn, ae, an)])
-        return hkin[:n].at[:4].add(lines)
+        kin = hkin[:n].at[:4].add(lines)
+        if i is None:
+            return kin
+        return kin.at[i : i + 3].add(jnp.stack([jnp.sum(x * u) for x in parts[4:]]))
 
-    def rate(self, y, kin):
-        d = self.design
-        earth = self.motion.earth
-        A, H0, R = d.A, d.H0, earth.R
+    def _inputs(self, y, kin):
+        r"""$v$, $\dot v$, $\delta v$ and the extras (`linear_torque`'s
+        `extra`) in the transported frame, $\psi$ and $\dot\psi$, from the
+        state and the packed kinematics."""
         v = jax.lax.complex(kin[0], kin[1])
         vdot = jax.lax.complex(kin[2], kin[3])
         if self.measurement_error is None:
             dv = jnp.zeros((), jnp.complex128)
         else:
-            dv = jax.lax.complex(kin[-2], kin[-1])
+            i = self._extra_start() - 2
+            dv = jax.lax.complex(kin[i], kin[i + 1])
+        names = self._extras()
+        raw = unpack_extras(names, "linear", kin[self._extra_start() :])
         own = _has_own_horizontal(self.motion)
         psi = kin[5] if (own and self.switches is not None) else y[4]
-        if not own:
-            rot = cis(-psi)  # East/North -> transported frame
+        rot = None if own else cis(-psi)  # East/North -> transported frame
+        if rot is not None:
             v, vdot, dv = rot * v, rot * vdot, rot * dv
-        psi_dot = -kin[4]
+        extra = _complex_extras(raw, rot)
+        return v, vdot, dv, extra, psi, -kin[4]
+
+    def _level_state(self, y):
+        if self.design.level_lag is None:
+            return None
+        return jax.lax.complex(y[5], y[6])
+
+    def rate(self, y, kin):
+        d = self.design
+        earth = self.motion.earth
+        A, H0, R = d.A, d.H0, earth.R
+        v, vdot, dv, extra, psi, psi_dot = self._inputs(y, kin)
         dd = jax.lax.complex(y[0], y[1])
         ddot = jax.lax.complex(y[2], y[3])
+        level = self._level_state(y)
         if self.switches is None:
             k = stiffness(d, earth)
             f = as_complex(d.m * d.z_M - A / R) * vdot + 1j * as_complex(H0 / R) * v
-            torque = linear_torque(d, dd, ddot, v, vdot, dv, earth.g, R)
+            torque = linear_torque(d, dd, ddot, v, vdot, dv, earth.g, R, extra, level)
+            reading = (vdot, earth.g, extra.get("forward"))
         else:
-            k, f, torque = self._extended(v, vdot, dv, psi, dd, ddot, kin[6:10])
+            k, f, torque, reading = self._extended(
+                v, vdot, dv, psi, dd, ddot, kin[6:10], extra, level
+            )
         # A d'' = f + i H0 d' - k d (+ the torques), eq. (17).
         dddot = (
             f + 1j * as_complex(H0) * ddot - as_complex(k) * dd + torque
         ) / as_complex(A)
-        return jnp.stack([ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot])
+        out = [ddot.real, ddot.imag, dddot.real, dddot.imag, psi_dot]
+        if level is not None:
+            # T_L y' = tau - y, the levels' lag in the case's axes.
+            tau = linear_level_reading(dd, *reading)
+            lag = (tau - level) / as_complex(d.level_lag)
+            out += [lag.real, lag.imag]
+        return jnp.stack(out)
 
-    def _extended(self, v_tr, vdot_tr, dv_tr, psi, dd, ddot, radial):
+    def initial_level(self, t0, y0) -> Float[Array, " 2"]:
+        """The levels' reading at `t0` for the state `y0` (its first five
+        entries), as (Re, Im): where the lag's state starts, the levels
+        settled on their reading; the same reading `rate` filters."""
+        kin = self.kinematics(t0)
+        v, vdot, dv, extra, psi, _ = self._inputs(y0, kin)
+        dd = jax.lax.complex(y0[0], y0[1])
+        if self.switches is None:
+            reading = (vdot, self.motion.earth.g, extra["forward"])
+        else:
+            ddot = jax.lax.complex(y0[2], y0[3])
+            reading = self._extended(
+                v, vdot, dv, psi, dd, ddot, kin[6:10], extra, None
+            )[3]
+        tau = linear_level_reading(dd, *reading)
+        return jnp.stack([tau.real, tau.imag])
+
+    def _extended(self, v_tr, vdot_tr, dv_tr, psi, dd, ddot, radial, extra, level):
         """Stiffness $k_0$, forcing and torques of the comparison's equation
         (see `compare_models`) for the state's `dd`, `ddot` and transported
-        `v`, `vdot`, `dv`."""
+        `v`, `vdot`, `dv` and extras; and the levels' reading's inputs
+        $(\\dot v, g_a, \varphi)$."""
         des, earth = self.design, self.motion.earth
         assert self.switches is not None  # called only with switches
         s_speed, s_heave, s_frame = self.switches
         m, z, A, C, H0 = des.m, des.z_M, des.A, des.C, des.H0
         rot = cis((1 - s_frame) * psi)  # 1: transported; cis(psi): East/North
         v, vdot, dv = rot * v_tr, rot * vdot_tr, rot * dv_tr
+        extra = _complex_extras(extra, rot, turn_only=True)
         r_true, rdot, rddot, vh2 = radial
         r = earth.R + s_heave * (r_true - earth.R)
         g = earth.mu / r**2
@@ -426,8 +573,39 @@ class _Field(AbstractSplitField):
         )
         # The specific force along n: g(r) + vdot . n, vdot . n = rddot - vh2/r.
         g_a = g + s_heave * rddot - s_speed * vh2 / r
-        torque = linear_torque(des, dd, ddot, v, vdot, dv, g_a, r)
-        return k0, f, torque
+        torque = linear_torque(des, dd, ddot, v, vdot, dv, g_a, r, extra, level)
+        return k0, f, torque, (vdot, g_a, extra.get("forward"))
+
+
+def _turn_extras(names: tuple, packed, rot):
+    """The packed extras with their East/North vectors (the case's horizontal
+    angular velocity, forward axis, drift torque) turned by `rot` (complex)."""
+    out, i = [], 0
+    for k in names:
+        size = {"t": 1, "omega": 3, "forward": 2, "drift": 2}[k]
+        part = packed[i : i + size]
+        if k != "t":
+            z = rot * jax.lax.complex(part[0], part[1])
+            part = jnp.concatenate([jnp.stack([z.real, z.imag]), part[2:]])
+        out.append(part)
+        i += size
+    return jnp.concatenate(out)
+
+
+def _complex_extras(raw: dict, rot, turn_only: bool = False) -> dict:
+    """`linear_torque`'s `extra` from the unpacked real extras: the case's
+    horizontal angular velocity `"omega"`, its yaw rate `"yaw"`, the forward
+    axis and the drift as complex numbers, turned by `rot` (None: as they
+    are). With `turn_only`, `raw` is such a dict already, and only turned."""
+    out = dict(raw)
+    for k in ("omega", "forward", "drift"):
+        if k not in raw:
+            continue
+        z = raw[k] if turn_only else jax.lax.complex(raw[k][0], raw[k][1])
+        out[k] = z if rot is None else rot * z
+        if k == "omega" and not turn_only:
+            out["yaw"] = raw[k][2]
+    return out
 
 
 def simulate_linear(
@@ -448,6 +626,7 @@ def simulate_linear(
     progress_meter: diffrax.AbstractProgressMeter = diffrax.NoProgressMeter(),
     measurement_error: VelocityMeasurementError | None = None,
     allow_unstable: bool = False,
+    drift: GyroDrift | None = None,
 ) -> LinearSolution:
     """Solve Magnus (1966) eq. (17) with diffrax for the motion of the suspension
     point, in the non-twisting horizontal frame, with the design's damping,
@@ -490,6 +669,16 @@ def simulate_linear(
         (`VelocityMeasurementError`), or `None` (exact).
     - `allow_unstable`: solve an unstable design anyway (a growing mode, e.g.
         the nutation under erection without damping, is then seen growing).
+    - `drift`: a disturbing torque on the gyro (`GyroDrift`; $-im_d$ on the
+        right of (17)), or `None`.
+
+    How the instrument is built (physics.md 1c; `GyroPendulum`) acts here as
+    in (8): a case-referenced damper's forcing $-ic(\\omega_{case} - iv/R)$,
+    the erection's axis limit, cut-offs and start-up gain (a time-varying
+    gain: (17) stays linear in $d$), and the levels' lag, whose state
+    (forward + i left) is started on their reading at `t0`. The free and
+    velocity terms of the result are those of the running gain; the rest,
+    drift and case forcing included, is `acceleration_term`.
 
     **Returns:** a `LinearSolution`. Outside the linear range (see
     `MAX_LINEAR_DEVIATION`, `MAX_SPEED_RATIO`) a `LinearModelWarning` is issued
@@ -517,6 +706,7 @@ def simulate_linear(
         progress_meter=progress_meter,
         measurement_error=measurement_error,
         allow_unstable=allow_unstable,
+        drift=drift,
     )
     _warn_if_outside(out)
     return out
@@ -541,6 +731,7 @@ def _simulate_linear(
     progress_meter,
     measurement_error,
     allow_unstable,
+    drift=None,
 ):
     earth = motion.earth
     md, ok = _require_stable(design, earth, allow_unstable)
@@ -558,6 +749,9 @@ def _simulate_linear(
         saveat = diffrax.SaveAt(t0=True, t1=True)
     psi0, v0, _, d0, d0_dot = _initial_state(design, motion, t0, d0, d0_dot)
     y0 = jnp.stack([d0.real, d0.imag, d0_dot.real, d0_dot.imag, psi0])
+    field = _Field(design, motion, measurement_error=measurement_error, drift=drift)
+    if design.level_lag is not None:
+        y0 = jnp.concatenate([y0, field.initial_level(t0, y0)])
     if solver is None:
         solver = FastGyro(project=False)
     if stepsize_controller is None:
@@ -569,7 +763,7 @@ def _simulate_linear(
     if dt0 is None and not isinstance(solver, FastGyro):
         dt0 = _default_dt0(md)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(_Field(design, motion, measurement_error=measurement_error)),
+        diffrax.ODETerm(field),
         solver,
         t0,
         t1,
@@ -587,7 +781,11 @@ def _simulate_linear(
     d = jax.lax.complex(ys[:, 0], ys[:, 1])
     d_dot = jax.lax.complex(ys[:, 2], ys[:, 3])
     out = _assemble(design, motion, sol.ts, d, d_dot, ys[:, 4], d0, d0_dot, v0, t0, md)
-    return eqx.tree_at(lambda s: (s.result, s.stats), out, (sol.result, sol.stats))
+    out = eqx.tree_at(lambda s: (s.result, s.stats), out, (sol.result, sol.stats))
+    if design.level_lag is None:
+        return out
+    level = jax.lax.complex(ys[:, 5], ys[:, 6])
+    return eqx.tree_at(lambda s: s.level, out, level, is_leaf=lambda x: x is None)
 
 
 def _assemble(design, motion, ts, d, d_dot, psi, d0, d0_dot, v0, t0, md):
@@ -638,6 +836,7 @@ def _warn_if_outside(sol: LinearSolution) -> None:
 
 
 __all__ = [
+    "linear_extra_kinematics",
     "LinearModelWarning",
     "LinearSolution",
     "MAX_LINEAR_DEVIATION",

@@ -20,6 +20,7 @@ from ..carrier import AbstractMotion
 from ._arguments import check_arguments
 from ._closed_forms import acceleration_brackets, modes
 from ._design import GyroPendulum
+from ._drift import GyroDrift
 from ._initial import quasi_steady_state
 from ._linear import (
     LinearModelWarning,
@@ -29,8 +30,9 @@ from ._linear import (
     _modal_amplitudes,
     _require_stable,
     _unstable_message,
+    linear_extra_kinematics,
 )
-from ._torques import VelocityMeasurementError
+from ._torques import VelocityMeasurementError, unpack_extras
 
 # --- closed form (22)/(24) --------------------------------------------------
 
@@ -46,9 +48,12 @@ class ClosedFormSolution(eqx.Module):
     ($i(1 - s)H_0v/(R(k - i\\kappa))$), `acceleration_term_1` (nutation bracket
     $m z_M - A/R - i\\kappa/g + (1 - s)H_0/(R\\omega_1)$), `acceleration_term_2`
     (precession bracket, zero at the $\\nu = 2$ tuning of an undamped design),
-    `acceleration_term` = their sum, and `measurement_term`, the response to
+    `acceleration_term` = their sum, `measurement_term`, the response to
     the corrector's velocity measurement error $\\delta v$ (zero without a
-    `measurement_error`) [rad].
+    `measurement_error`), `drift_term`, the response to the drift torque
+    $-im_d$ (zero without a `drift`), and `case_term`, the response to a
+    case-referenced damper's forcing $-ic(\\omega_{case} - iv/R)$ (zero for
+    `damping_reference="level"`) [rad]. `d` is the sum of all terms.
     """
 
     ts: Float[Array, " times"]
@@ -59,6 +64,8 @@ class ClosedFormSolution(eqx.Module):
     acceleration_term_2: Complex[Array, " times"]
     acceleration_term: Complex[Array, " times"]
     measurement_term: Complex[Array, " times"]
+    drift_term: Complex[Array, " times"]
+    case_term: Complex[Array, " times"]
 
 
 def default_panels(design, motion, ts, earth=None, resolution=math.pi / 2) -> int:
@@ -130,6 +137,7 @@ def linear_closed_form(
     panels: int | None = None,
     measurement_error: VelocityMeasurementError | None = None,
     allow_unstable: bool = False,
+    drift: GyroDrift | None = None,
 ) -> ClosedFormSolution:
     """The general solution (22) of Magnus (1966) eq. (17), and its split (24),
     by composite 8-point Gauss-Legendre quadrature of the forcing.
@@ -150,7 +158,13 @@ def linear_closed_form(
     $e^{-i\\omega\\tau}$, which would overflow. The erection is linear here:
     a finite `erection_limit` is the time domain's (`simulate_linear`), and a
     `LinearModelWarning` says so if the tilt $|d - \\dot v/g|$ at the save
-    times exceeds it.
+    times exceeds it. So is the erection as it is built (physics.md 1c:
+    `erection_axis_limit`, the cut-offs, the level's lag, the start-up gain):
+    this closed form has constant coefficients and leaves them out, with a
+    `LinearModelWarning` naming them; `simulate_linear` carries them. The
+    damping reference and the drift are forcings and are exact here:
+    $f$ gains $-ic(\\omega_{case} - iv/R)$ (`damping_reference="case"`) and
+    $-im_d$ (a `drift`), each with its own term.
 
     **Arguments:**
 
@@ -167,6 +181,7 @@ def linear_closed_form(
     - `measurement_error`: the corrector's velocity measurement error
         (`VelocityMeasurementError`), or `None`.
     - `allow_unstable`: evaluate an unstable design's solution anyway.
+    - `drift`: a disturbing torque on the gyro (`GyroDrift`), or `None`.
 
     **Returns:** a `ClosedFormSolution`.
     """
@@ -178,8 +193,28 @@ def linear_closed_form(
         raise ValueError(_unstable_message(design, motion.earth))
     if panels is None:
         panels = default_panels(design, motion, ts)
+    if design.has_erection_logic:
+        warnings.warn(
+            "`linear_closed_form` has constant coefficients: it leaves out how "
+            "the erection is built (here "
+            + ", ".join(
+                f
+                for f in (
+                    "erection_axis_limit",
+                    "erection_cutoff_acceleration",
+                    "erection_cutoff_turn_rate",
+                    "level_lag",
+                    "startup_erection",
+                )
+                if getattr(design, f) is not None
+            )
+            + ") and uses the linear gain `erection`; `simulate_linear` and "
+            "`simulate_nonlinear` carry them.",
+            LinearModelWarning,
+            stacklevel=2,
+        )
     out = _linear_closed_form(
-        design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable
+        design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable, drift
     )
     _warn_if_saturated(design, motion, out)
     return out
@@ -237,7 +272,7 @@ def _cumulative(per, w, T):
 
 @eqx.filter_jit
 def _linear_closed_form(
-    design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable
+    design, motion, ts, d0, d0_dot, panels, measurement_error, allow_unstable, drift
 ):
     earth = motion.earth
     md, ok = _require_stable(design, earth, allow_unstable)
@@ -261,6 +296,10 @@ def _linear_closed_form(
     nb, per_block = _blocks(panels)
     panels = nb * per_block
     x_gl, w_gl = jnp.asarray(_GL_X), jnp.asarray(_GL_W)
+    # The forcings of how the instrument is built that are exact here: the
+    # drift and a case-referenced damper (the erection's logic is not).
+    case = design.damping_reference == "case"
+    names = (("omega",) if case else ()) + (("drift",) if drift is not None else ())
 
     def block(psi_start, a_, b_, k):
         """One block of `per_block` panels of the save interval [a_, b_]: the
@@ -294,14 +333,29 @@ def _linear_closed_form(
             f_meas = -1j * as_complex(sv * H0 / R) * (rot * dv_en)
         else:
             f_meas = jnp.zeros_like(f)
-        f_all = f + f_erect + f_meas
+        forced = []
+        if names:
+            ex = jax.vmap(lambda t: linear_extra_kinematics(motion, t, names, drift))(
+                flat
+            )
+            raw = unpack_extras(names, "linear", ex.T)
+            if case:
+                w_h = rot * jax.lax.complex(raw["omega"][0], raw["omega"][1]).reshape(
+                    nodes.shape
+                )
+                rel = w_h - 1j * v / as_complex(R)
+                forced.append(-1j * as_complex(design.damping) * rel)
+            if drift is not None:
+                m_d = jax.lax.complex(raw["drift"][0], raw["drift"][1])
+                forced.append(-1j * rot * m_d.reshape(nodes.shape))
+        f_all = f + f_erect + f_meas + sum(forced, jnp.zeros_like(f))
         tau = nodes - t0
         sums = []
         for w in ws:
             kern = as_complex(wts) * cscale(
                 cis(-w.real * tau), jnp.exp(-w.imag * (b_ - nodes))
             )
-            sums += [jnp.sum(kern * g_) for g_ in (f_all, vdot, f_meas)]
+            sums += [jnp.sum(kern * g_) for g_ in (f_all, vdot, f_meas, *forced)]
         return psi_end, jnp.stack(sums)
 
     def interval(psi_start, ab):
@@ -319,8 +373,9 @@ def _linear_closed_form(
     psi0 = jnp.zeros(()) if own else motion.psi(t0)
     _, per = jax.lax.scan(interval, psi0, (ts[:-1], ts[1:]))
     T = ts - t0
-    (I1, V1, M1), (I2, V2, M2) = (
-        tuple(_cumulative(per[:, 3 * i + j], w, T) for j in range(3))
+    n_f = 3 + int(case) + int(drift is not None)
+    (I1, V1, M1, *F1), (I2, V2, M2, *F2) = (
+        tuple(_cumulative(per[:, n_f * i + j], w, T) for j in range(n_f))
         for i, w in enumerate(ws)
     )
 
@@ -343,6 +398,10 @@ def _linear_closed_form(
     acc1 = 1j * p1 * cdiv(B1, as_complex(Af) * (w2 - w1)) * V1
     acc2 = 1j * p2 * cdiv(B2, as_complex(Af) * (w1 - w2)) * V2
     meas = p1 * c1 * M1 + p2 * c2 * M2
+    forced = [p1 * c1 * a + p2 * c2 * b for a, b in zip(F1, F2, strict=True)]
+    zero = jnp.zeros_like(d)
+    case_term = forced.pop(0) if case else zero
+    drift_term = forced.pop(0) if drift is not None else zero
     return ClosedFormSolution(
         ts=ts,
         d=d,
@@ -352,6 +411,8 @@ def _linear_closed_form(
         acceleration_term_2=acc2,
         acceleration_term=acc1 + acc2,
         measurement_term=meas,
+        drift_term=drift_term,
+        case_term=case_term,
     )
 
 

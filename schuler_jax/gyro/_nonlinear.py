@@ -42,10 +42,17 @@ from ..carrier import AbstractMotion, harmonic_phasors, harmonic_sum, local_axes
 from ._arguments import check_arguments
 from ._closed_forms import modes
 from ._design import GyroPendulum
+from ._drift import GyroDrift
 from ._fast_gyro import AbstractSplitField, FastGyro
 from ._initial import nonlinear_quasi_steady_state, vertical_initial_state
 from ._stepping import with_breakpoints
-from ._torques import VelocityMeasurementError, torque_from
+from ._torques import (
+    VelocityMeasurementError,
+    extras,
+    level_reading,
+    torque_from,
+    unpack_extras,
+)
 
 
 class NonlinearResults(dfx.RESULTS):  # pyright: ignore
@@ -91,6 +98,34 @@ def kinematics(
         _, east, north = local_axes(motion, t)
         dv = measurement_error.inertial(t, east, north)
     return jnp.concatenate([n, r[None], motion.acceleration(t), v, dv])
+
+
+def extra_kinematics(
+    motion: AbstractMotion, t: ScalarLike, names: tuple, drift: GyroDrift | None
+) -> Float[Array, " k"]:
+    r"""The time-only inputs `names` (`_torques.extras`) that the built
+    instrument's torques need in (8), packed after `kinematics`: the time
+    [s], the case's angular velocity [rad/s]
+    (`AbstractMotion.case_angular_velocity`), its forward axis (the motion's
+    `forward`, made perpendicular to $n$) and the drift torque [N m]
+    (inertial, horizontal, before the projection)."""
+    t = jnp.asarray(t, dtype=float)
+    parts = []
+    if "t" in names:
+        parts.append(t[None])
+    if "omega" in names:
+        parts.append(motion.case_angular_velocity(t))
+    if "forward" in names or "drift" in names:
+        n, east, north = local_axes(motion, t)
+        f = motion.forward(t)
+        f = f - jnp.dot(f, n) * n
+        f = f / jnp.linalg.norm(f)
+        if "forward" in names:
+            parts.append(f)
+        if "drift" in names:
+            assert drift is not None  # `extras` names it only with a drift
+            parts.append(drift.inertial(t, east, north, f))
+    return jnp.concatenate(parts) if parts else jnp.zeros((0,))
 
 
 def forcing_from(design: GyroPendulum, earth, kin, e: Vector3) -> Vector3:
@@ -143,10 +178,11 @@ class SphereField(eqx.Module):
     design: GyroPendulum
     motion: AbstractMotion
     measurement_error: VelocityMeasurementError | None = None
+    drift: GyroDrift | None = None
 
     def __call__(self, t, y, args):
         del args
-        e, edot = y
+        e, edot = y[0], y[1]
         d = self.design
         F = forcing(d, self.motion, t, e)
         k = d.A * jnp.dot(edot, edot) + jnp.dot(F, e)
@@ -156,9 +192,17 @@ class SphereField(eqx.Module):
         # fusion of those (and with it its FMA contractions) as it was without
         # the torques, so with all three zero his numbers stay bit for bit.
         t_, e_, edot_ = jax.lax.optimization_barrier((t, e, edot))
+        names = extras(d, self.drift)
         kin = kinematics(self.motion, t_, self.measurement_error)
-        M = torque_from(d, self.motion.earth, kin, e_, jnp.cross(e_, edot_))
-        return (edot, eddot + jnp.cross(M, e_) / d.A)
+        extra = unpack_extras(
+            names, "nonlinear", extra_kinematics(self.motion, t_, names, self.drift)
+        )
+        level = _level_state(d, y)
+        M = torque_from(
+            d, self.motion.earth, kin, e_, jnp.cross(e_, edot_), extra, level
+        )
+        out = (edot, eddot + jnp.cross(M, e_) / d.A)
+        return out + _level_rate(d, self.motion.earth, kin, e_, extra, level)
 
 
 class GyroField(AbstractSplitField):
@@ -180,12 +224,19 @@ class GyroField(AbstractSplitField):
     design: GyroPendulum
     motion: AbstractMotion
     measurement_error: VelocityMeasurementError | None = None
+    drift: GyroDrift | None = None
 
-    def kinematics(self, t) -> Float[Array, " 13"]:
-        """The time-only part, `kinematics(motion, t, measurement_error)`;
-        `FastGyro` evaluates it once per stage time, batched, instead of once
-        per stage."""
-        return kinematics(self.motion, t, self.measurement_error)
+    def kinematics(self, t) -> Float[Array, " n"]:
+        """The time-only part, `kinematics(motion, t, measurement_error)`,
+        then the built instrument's `extra_kinematics` (none for the ideal
+        one); `FastGyro` evaluates it once per stage time, batched, instead of
+        once per stage."""
+        kin = kinematics(self.motion, t, self.measurement_error)
+        names = extras(self.design, self.drift)
+        if not names:
+            return kin
+        more = extra_kinematics(self.motion, t, names, self.drift)
+        return jnp.concatenate([kin, more])
 
     def harmonic_frequencies(self) -> Float[Array, " k"]:
         """The motion's harmonic lines [rad/s]
@@ -197,7 +248,9 @@ class GyroField(AbstractSplitField):
         """`kinematics(t)` with the lines' velocity and acceleration taken out
         of $v$ and $\\dot v$ (`AbstractMotion.harmonic_kinematics`), then the
         lines' coefficients: acceleration's, then velocity's, `(k, 2, 3)` each,
-        flattened [m/s^2, m/s]. Without lines: `kinematics(t)`."""
+        flattened [m/s^2, m/s]; with the case's angular velocity among the
+        extras, its lines too (`AbstractMotion.harmonic_case_rates`), last.
+        Without lines: `kinematics(t)`."""
         kin = self.kinematics(t)
         omega = self.harmonic_frequencies()
         if omega.shape[0] == 0:
@@ -205,7 +258,22 @@ class GyroField(AbstractSplitField):
         V, Acc = self.motion.harmonic_kinematics(t)
         u = harmonic_phasors(omega, t)
         rest = kin.at[4:7].add(-harmonic_sum(Acc, u)).at[7:10].add(-harmonic_sum(V, u))
-        return jnp.concatenate([rest, Acc.reshape(-1), V.reshape(-1)])
+        lines = [Acc.reshape(-1), V.reshape(-1)]
+        i = self._omega_index()
+        if i is not None:
+            # The case's rotation lines (a roll's rate), for a case-referenced
+            # damper or a turn-rate cut-off.
+            Q = self.motion.harmonic_case_rates(t)
+            rest = rest.at[i : i + 3].add(-harmonic_sum(Q, u))
+            lines.append(Q.reshape(-1))
+        return jnp.concatenate([rest, *lines])
+
+    def _omega_index(self) -> int | None:
+        """Where the case's angular velocity sits in `kinematics`, if there."""
+        names = extras(self.design, self.drift)
+        if "omega" not in names:
+            return None
+        return 13 + (1 if "t" in names else 0)
 
     def with_harmonics(self, hkin, u) -> Float[Array, " 13"]:
         """The packed `kinematics` from `harmonic_kinematics` and the lines'
@@ -215,19 +283,44 @@ class GyroField(AbstractSplitField):
         k = u.shape[0]
         if k == 0:
             return hkin
-        Acc = hkin[13 : 13 + 6 * k].reshape(k, 2, 3)
-        V = hkin[13 + 6 * k :].reshape(k, 2, 3)
-        kin = hkin[:13]
-        return kin.at[4:7].add(harmonic_sum(Acc, u)).at[7:10].add(harmonic_sum(V, u))
+        i = self._omega_index()
+        nk = hkin.shape[0] - (12 if i is None else 18) * k
+        Acc = hkin[nk : nk + 6 * k].reshape(k, 2, 3)
+        V = hkin[nk + 6 * k : nk + 12 * k].reshape(k, 2, 3)
+        kin = hkin[:nk]
+        kin = kin.at[4:7].add(harmonic_sum(Acc, u)).at[7:10].add(harmonic_sum(V, u))
+        if i is None:
+            return kin
+        Q = hkin[nk + 12 * k :].reshape(k, 2, 3)
+        return kin.at[i : i + 3].add(harmonic_sum(Q, u))
 
     def rate(self, y, kin):
         """The right-hand side from the state and the packed kinematics."""
-        e, H = y
+        e, H = y[0], y[1]
         d = self.design
         earth = self.motion.earth
         F = forcing_from(d, earth, kin, e)
-        M = torque_from(d, earth, kin, e, (H - d.H0 * e) / d.A)
-        return (jnp.cross(H, e) / d.A, jnp.cross(e, F) + M)
+        names = extras(d, self.drift)
+        extra = unpack_extras(names, "nonlinear", kin[13:])
+        level = _level_state(d, y)
+        M = torque_from(d, earth, kin, e, (H - d.H0 * e) / d.A, extra, level)
+        out = (jnp.cross(H, e) / d.A, jnp.cross(e, F) + M)
+        return out + _level_rate(d, earth, kin, e, extra, level)
+
+
+def _level_state(design: GyroPendulum, y):
+    """The levels' filtered reading, the state's third part (with a
+    `level_lag`), else `None`."""
+    return y[2] if design.level_lag is not None else None
+
+
+def _level_rate(design: GyroPendulum, earth, kin, e, extra, level) -> tuple:
+    """$(\\dot y,)$ of the levels' lag, $T_L\\dot y = \tau - y$ ($\tau$ the
+    reading, `level_reading`, in the case's axes), or `()` without a lag."""
+    if level is None:
+        return ()
+    reading = level_reading(earth, kin, e, extra["forward"])
+    return ((reading - level) / design.level_lag,)
 
 
 def is_stable(design: GyroPendulum, motion: AbstractMotion):
@@ -257,6 +350,8 @@ class NonlinearSolution(eqx.Module):
     - `H0`: the design's conserved axial angular momentum [kg m^2/s].
     - `result`: a `NonlinearResults` item; `successful` or the cause of failure.
     - `stats`: diffrax's statistics (`num_steps`, `num_accepted_steps`, ...).
+    - `level`: the levels' filtered reading (forward, left) [rad], `(T, 2)`,
+        with a `level_lag`; else `None`.
     """
 
     ts: Float[Array, " T"]
@@ -273,6 +368,7 @@ class NonlinearSolution(eqx.Module):
     H0: Scalar
     result: NonlinearResults
     stats: dict
+    level: Float[Array, "T 2"] | None = None
 
     @property
     def deviation_angle(self) -> Float[Array, " T"]:
@@ -311,6 +407,7 @@ def simulate_nonlinear(
     max_deviation: ScalarLike = 1.0,
     measurement_error: VelocityMeasurementError | None = None,
     allow_unstable: bool = False,
+    drift: GyroDrift | None = None,
 ) -> NonlinearSolution:
     """Simulate the nonlinear gyro-pendulum, Magnus (1966), eq. (8), for any
     motion of the suspension point.
@@ -353,9 +450,13 @@ def simulate_nonlinear(
     - `allow_unstable`: integrate an unstable design anyway (to watch a mode
         grow, e.g. the nutation under erection without damping); the result is
         then not marked `unstable_design`. Default `False`.
+    - `drift`: a disturbing torque on the gyro (`GyroDrift`), or `None`.
 
     The design's damping, erection and velocity correction (physics.md 1b)
-    act in both forms of (8) (`GyroField`, `SphereField`).
+    act in both forms of (8) (`GyroField`, `SphereField`), and so does how
+    it is built (physics.md 1c: the damping reference, the erection's axis
+    limit, cut-offs, start-up and level lag; the lag's state starts on the
+    levels' reading at `t0`).
 
     **Returns:**
 
@@ -399,11 +500,16 @@ def simulate_nonlinear(
         edot0_ = edot0_ - jnp.dot(edot0_, e0_) * e0_
     A, H0 = design.A, design.H0
     if gyro_form:
-        field = GyroField(design, motion, measurement_error)
+        field = GyroField(design, motion, measurement_error, drift)
         y0 = (e0_, H0 * e0_ + A * jnp.cross(e0_, edot0_))
     else:
-        field = SphereField(design, motion, measurement_error)
+        field = SphereField(design, motion, measurement_error, drift)
         y0 = (e0_, edot0_)
+    if design.level_lag is not None:
+        # The levels start settled on what they read at t0.
+        kin0 = kinematics(motion, t0, measurement_error)
+        f0 = extra_kinematics(motion, t0, ("forward",), None)
+        y0 = y0 + (level_reading(motion.earth, kin0, e0_, f0),)
 
     max_dev = jnp.asarray(max_deviation, dtype=float)
 
@@ -474,6 +580,7 @@ def simulate_nonlinear(
         H0=H0,
         result=result,
         stats=sol.stats,
+        level=sol.ys[2] if design.level_lag is not None else None,
     )
 
 
@@ -482,6 +589,7 @@ __all__ = [
     "NonlinearResults",
     "NonlinearSolution",
     "SphereField",
+    "extra_kinematics",
     "forcing",
     "forcing_from",
     "kinematics",

@@ -1,5 +1,7 @@
 r"""The torques of real gyro verticals beyond Magnus (1966): damping, erection
-and velocity correction (physics.md, section 1b), written once for the
+and velocity correction (physics.md, section 1b), and the error sources of how
+an instrument is built (section 1c: case-referenced damping, drift, the
+erection's limits, cut-offs, lag and start-up), written once for the
 nonlinear model (8) and linearised for (17).
 
 Each is a torque $M$ about A perpendicular to $e$, so that $H\cdot e = H_0$
@@ -39,6 +41,53 @@ the velocity term $i(H_0/R)v$ of (17) becomes $i(1 - s)(H_0/R)v$, and the
 measurement error adds $-is(H_0/R)\delta v$. Saturation keeps the same
 direction in both models, with $|d - \dot v/g|$ for the linear tilt.
 
+**The error sources of how an instrument is built** (physics.md 1c), each
+absent by default (then the torques above are computed exactly as without):
+
+- **Case-referenced damping** (`damping_reference="case"`): a passive damper
+  acts against the case, $M_D = -c\,P[(e\times\dot e) - \omega_h]$, with
+  $\omega_h = \omega_{case} - (\omega_{case}\cdot n)n$ the horizontal part
+  of the case's inertial angular velocity (physics.md: "horizontal part";
+  `AbstractMotion.case_angular_velocity`). The difference from the level
+  reference is the torque $+c\,P(\omega_h - n\times\dot n)$, to first order
+  the horizontal vector $c\,\Omega_{rel}$, $\Omega_{rel} = \omega_h -
+  n\times\dot n$, and through $M\times n = -iM$ the forcing
+  $-ic\,\Omega_{rel}$ on the right of (17), with
+  $(n\times\dot n) = i\dot n = iv/R$ as a complex number:
+  $-ic(\omega_h - iv/R)$. The factor $i$: a rotation rate $\Omega$ about a
+  horizontal axis tilts the case's vertical at $\Omega\times n = -i\Omega$,
+  so the forcing is $c$ times the case's tilt rate, $-ic\Omega_{rel}$: the
+  damper drags the float with the case. A roll $\theta$ about the
+  forward axis $f$ gives $-ic\dot\theta f$, and well above the precession
+  ($H_0W \gg k$) $-iH_0\dot d \approx -ic\dot\theta f$, i.e.
+  $d \approx (c/H_0)\theta f$: the axis tilts along the roll axis by
+  $c\theta/H_0$ (14 as per degree of roll at the main job's optimum).
+  The carrier's own turning (Earth rate, transport, heading) has
+  $\omega_h = n\times\dot n$ exactly (the body axes contain $n$), so it
+  adds nothing: only roll and pitch drive the gyro. (A damper that also
+  resisted the case's yaw $\omega_z = \omega_{case}\cdot n$ about the
+  tilted axis would add $c\omega_zP n \approx -c\omega_z\delta$, an
+  erection of gain $c\omega_z$ towards $n$; physics.md's damper, against
+  the horizontal part only, has none.)
+- **Drift** (`GyroDrift`): a torque $M_d\perp e$, $+P M_d$ in $M$; in (17)
+  $-im_d$ (module docstring of `_drift`, with the sign of its steady tilt).
+- **Erection as built** (physics.md 1c): the levels read the tilt
+  $\tau = P(e - n_a)$ along the case's forward and left axes ($f$,
+  $l = n\times f$; in (17) $\tau\bar\varphi$ with $\varphi$ the unit
+  forward vector as a complex number, forward + i left); each reading is
+  clipped to $\pm\delta_a$ (`erection_axis_limit`, a square) and, with a
+  lag, filtered, $T_L\dot y = \tau_{f,l} - y$ (`level_lag`; the state $y$
+  lives in the case's axes, which is where a level's liquid is); the torque
+  is $M_E = -\kappa(t)\,\sigma\,P(y_f f + y_l l)$ (or, without a lag,
+  the clipped reading), $\sigma$ the circular limit as above, and the gain
+  $\kappa(t) = $ `erection_gain`: the start-up gain for the first
+  `startup_duration`, times smooth cut-off gates of the horizontal specific
+  force $|\dot v_h|$ and the case's yaw rate $|\omega_{case}\cdot n|$.
+  The gain depends on the kinematics and time only, so (17) stays linear in
+  $d$ with a time-varying coefficient: $+i\kappa(t)\sigma\,\varphi\,
+  \mathrm{clip}(y)$ on the right. Unclipped, unfiltered and uncut it is
+  exactly the 1b erection.
+
 `VelocityMeasurementError` is the measurement error $\delta v$ of the corrector's velocity:
 a constant bias and a seeded, smooth random noise in geographic axes.
 """
@@ -51,8 +100,10 @@ import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
 from .._custom_types import ScalarLike, Vector3
-from .._validate import as_float, check, positive
+from .._frames import as_complex
+from .._validate import as_float, check
 from ._design import GyroPendulum
+from ._noise import gauss_markov_lines
 
 
 class VelocityMeasurementError(eqx.Module):
@@ -133,27 +184,15 @@ class VelocityMeasurementError(eqx.Module):
         - `n_lines`: number of lines (static).
         - `max_frequency`: the cut [rad/s] (default $20/T$).
         """
-        T = positive("correlation_time", correlation_time, "s")
         rms = as_float("rms", rms)
         rms = check("rms", rms, jnp.isfinite(rms) & (rms >= 0), ">= 0 m/s")
-        w_max = 20.0 / T if max_frequency is None else max_frequency
-        w_max = positive("max_frequency", w_max, "rad/s")
-        n = int(n_lines)
-        if n < 1:
-            raise ValueError(f"`n_lines` must be >= 1, got {n_lines!r}.")
-        k_f, k_p = jax.random.split(key)
-        lo = 0.5 - jnp.arctan(w_max * T) / jnp.pi
-        hi = 1.0 - lo
-        u = (
-            lo
-            + (hi - lo)
-            * (jnp.arange(n, dtype=float) + jax.random.uniform(k_f, (n,)))
-            / n
+        W, c = gauss_markov_lines(
+            rms,
+            correlation_time,
+            key,
+            n_lines=n_lines,
+            max_frequency=max_frequency,
         )
-        W = jnp.tan(jnp.pi * (u - 0.5)) / T
-        phase = 2 * jnp.pi * jax.random.uniform(k_p, (n,))
-        amp = rms / math.sqrt(n)
-        c = jax.lax.complex(amp * jnp.cos(phase), amp * jnp.sin(phase))
         return cls(bias=bias, W=W, c=c)
 
     def is_zero(self) -> bool:
@@ -197,60 +236,281 @@ def _saturation(t2, limit):
     return jnp.where(sat, lim / jnp.sqrt(jnp.where(sat, t2, 1.0)), 1.0)
 
 
+# --- what the torques need of the motion beyond (8)'s and (17)'s kinematics --
+
+# The time-only inputs, in this order, that the built instrument's torques
+# need (`extras`), and their sizes in (8) (inertial 3-vectors) and in (17)
+# (complex numbers as pairs; the yaw rate real).
+_EXTRA_SIZES = {
+    "nonlinear": {"t": 1, "omega": 3, "forward": 3, "drift": 3},
+    "linear": {"t": 1, "omega": 3, "forward": 2, "drift": 2},
+}
+
+
+def extras(design: GyroPendulum, drift=None) -> tuple[str, ...]:
+    """The names of the time-only inputs the torques need beyond the models'
+    own kinematics (static: from which fields are `None`, the damping
+    reference and whether there is a drift): `"t"` for a start-up mode,
+    `"omega"` (the case's angular velocity) for case-referenced damping or a
+    turn-rate cut-off, `"forward"` (the case's axes) for an axis limit or a
+    level lag, `"drift"` for a `GyroDrift`. Empty for the ideal instrument of
+    physics.md 1b: then the models are exactly what they were without."""
+    d = design
+    names = []
+    if d.startup_erection is not None:
+        names.append("t")
+    if d.damping_reference == "case" or d.erection_cutoff_turn_rate is not None:
+        names.append("omega")
+    if d.erection_axis_limit is not None or d.level_lag is not None:
+        names.append("forward")
+    if drift is not None:
+        names.append("drift")
+    return tuple(names)
+
+
+def extras_size(names: tuple[str, ...], model: str) -> int:
+    """The length of the packed extras of `names` in `model`'s kinematics."""
+    return sum(_EXTRA_SIZES[model][k] for k in names)
+
+
+def unpack_extras(names: tuple[str, ...], model: str, packed) -> dict:
+    """The extras `names` from their packed array (`extras_size` long)."""
+    out, i = {}, 0
+    for k in names:
+        size = _EXTRA_SIZES[model][k]
+        out[k] = packed[i] if k == "t" else packed[i : i + size]
+        i += size
+    return out
+
+
+# --- the erection as it is built (physics.md 1c), both models ---------------
+
+
+# The logistic's argument at the switch's ends, (1 -+ w) times its threshold:
+# there it is 0.99 and 0.01 (ln 99).
+_LOGIT_99 = math.log(99.0)
+
+
+def _switch(x, width: float):
+    """A smooth switch from 1 (x << 0) to 0 (x >> 0), 0.99 at x = -w and 0.01
+    at x = +w: a logistic, analytic (so objectives through it are smooth in
+    every parameter, and finite differences converge), and 1 or 0 to
+    round-off a few widths away (1 - 1e-15 at x = -7.5 w)."""
+    return jax.nn.sigmoid(-_LOGIT_99 * x / width)
+
+
+def _cutoff(x2, threshold, width: float):
+    r"""The cut-off gate from the squared reading `x2`: the switch in
+    $(x/x_c)^2 - 1$ with the width $2w$, i.e. 0.99 at $x \approx (1 - w)x_c$
+    and 0.01 at $x \approx (1 + w)x_c$, and smooth at $x = 0$ too (no square
+    root); exactly 1 for $x_c = \infty$, with finite derivatives there."""
+    inf = jnp.isinf(threshold)
+    r2 = jnp.where(inf, 0.0, x2 / jnp.where(inf, 1.0, threshold) ** 2)
+    return jnp.where(inf, 1.0, _switch(r2 - 1.0, 2.0 * width))
+
+
+def erection_gain(design: GyroPendulum, t, fh2, yaw):
+    r"""The erection's gain at this instant [N m/rad]:
+    $\kappa(t)\,g_f\,g_r$, with the start-up gain
+    $\kappa(t) = \kappa + (\kappa_s - \kappa)\,s(t/T_s - 1)$
+    (`startup_erection` $\kappa_s$ for the first `startup_duration` $T_s$
+    after $t = 0$; $s$ the switch `_switch` of width $w$ =
+    `erection_switch_width`: 0.99 at $(1 - w)T_s$, 0.01 at $(1 + w)T_s$) and
+    the cut-off gates $g_f$ of the horizontal specific force
+    ($|\dot v_h|^2$ = `fh2` [m^2/s^4]) and $g_r$ of the case's yaw rate
+    (`yaw` [rad/s]) (`_cutoff`). Time-varying and nonnegative, a function of
+    the kinematics only: (17) with it is still linear in $d$."""
+    d, w = design, design.erection_switch_width
+    kappa = d.erection
+    if d.startup_erection is not None:
+        assert d.startup_duration is not None  # both or neither (constructor)
+        s = _switch(t / d.startup_duration - 1.0, w)
+        kappa = kappa + (d.startup_erection - kappa) * s
+    if d.erection_cutoff_acceleration is not None:
+        kappa = kappa * _cutoff(fh2, d.erection_cutoff_acceleration, w)
+    if d.erection_cutoff_turn_rate is not None:
+        kappa = kappa * _cutoff(yaw**2, d.erection_cutoff_turn_rate, w)
+    return kappa
+
+
+def _has_gain_logic(design: GyroPendulum) -> bool:
+    return (
+        design.startup_erection is not None
+        or design.erection_cutoff_acceleration is not None
+        or design.erection_cutoff_turn_rate is not None
+    )
+
+
+def _axis_clip(design: GyroPendulum, x, y):
+    """The levels' readings along the case's forward and left axes, each
+    clipped to $\\pm\\delta_a$ (`erection_axis_limit`; unchanged without)."""
+    lim = design.erection_axis_limit
+    if lim is None:
+        return x, y
+    return jnp.clip(x, -lim, lim), jnp.clip(y, -lim, lim)
+
+
+def _apparent_tilt(earth, kin, e):
+    """$P(e - n_a)$, the tilt of the axis from the apparent vertical
+    $n_a = f/|f|$, $f = \\dot v + g(r)n$ (none in free fall)."""
+    n, r, vdot = kin[:3], kin[3], kin[4:7]
+    f = vdot + (earth.mu / r**2) * n
+    ff = jnp.dot(f, f)
+    n_a = f / jnp.sqrt(jnp.where(ff > 0, ff, 1.0))
+    x = e - n_a
+    return x - jnp.dot(x, e) * e
+
+
+def level_reading(earth, kin, e: Vector3, forward: Vector3) -> Float[Array, " 2"]:
+    r"""What the levels read in (8) [rad]: the tilt $P(e - n_a)$ along the
+    case's forward and left ($n\times$ forward) axes (the input of the
+    level's lag, $T_L\dot y = \tau - y$)."""
+    n = kin[:3]
+    tilt = _apparent_tilt(earth, kin, e)
+    return jnp.stack([jnp.dot(tilt, forward), jnp.dot(tilt, jnp.cross(n, forward))])
+
+
+def linear_level_reading(d, vdot, g_a, forward) -> Complex[Array, ""]:
+    r"""What the levels read in (17) [rad]: $\tau = d - \dot v/g_a$ in the
+    case's axes, forward + i left, $\tau\bar\varphi$ ($\varphi$ = `forward`,
+    the unit forward vector as a complex number in the frame of $d$)."""
+    tau = d - vdot / jax.lax.complex(g_a, jnp.zeros_like(g_a))
+    return tau * jnp.conj(forward)
+
+
 def torque_from(
-    design: GyroPendulum, earth, kin: Float[Array, " 13"], e: Vector3, w: Vector3
+    design: GyroPendulum,
+    earth,
+    kin: Float[Array, " 13"],
+    e: Vector3,
+    w: Vector3,
+    extra: dict | None = None,
+    level: Float[Array, " 2"] | None = None,
 ) -> Vector3:
-    r"""The torque of damping, erection and velocity correction about A
+    r"""The torque of damping, erection, velocity correction and drift about A
     (module docstring) [N m], perpendicular to `e`.
 
     **Arguments:**
 
-    - `design`: the `GyroPendulum` (its `damping`, `erection`,
-        `erection_limit`, `velocity_correction`, `H0`).
+    - `design`: the `GyroPendulum` (its `damping` and `damping_reference`,
+        `erection` and how it is built, `velocity_correction`, `H0`).
     - `earth`: the `Earth` (for $g(r) = \mu/r^2$).
     - `kin`: the packed kinematics of (8), $(n, |R|, \dot v, v, \delta v)$
         (`schuler_jax.gyro._nonlinear.kinematics`).
     - `e`: the unit axis.
     - `w`: the axis's angular velocity perpendicular to it, $e\times\dot e$
         [1/s].
+    - `extra`: the unpacked extras (`extras`): `"t"` [s], `"omega"` the
+        case's angular velocity [rad/s], `"forward"` its forward axis,
+        `"drift"` the drift torque [N m] (inertial, horizontal).
+    - `level`: the levels' filtered reading (forward, left) [rad] with a
+        `level_lag`, else `None`.
     """
     n, r, vdot, v, dv = kin[:3], kin[3], kin[4:7], kin[7:10], kin[10:13]
     d = design
+    extra = {} if extra is None else extra
 
     def perp(x):  # (I - e e^T) x
         return x - jnp.dot(x, e) * e
 
     ndot = (v - jnp.dot(v, n) * n) / r
-    M_D = -d.damping * perp(w - jnp.cross(n, ndot))
-    # Apparent vertical: the specific force's direction (none in free fall).
-    f = vdot + (earth.mu / r**2) * n
-    ff = jnp.dot(f, f)
-    n_a = f / jnp.sqrt(jnp.where(ff > 0, ff, 1.0))
-    tilt = perp(e - n_a)
+    if d.damping_reference == "case":
+        # Against the case's horizontal angular velocity (physics.md 1c).
+        om = extra["omega"]
+        reference = om - jnp.dot(om, n) * n
+    else:
+        reference = jnp.cross(n, ndot)
+    M_D = -d.damping * perp(w - reference)
+    tilt = _apparent_tilt(earth, kin, e)
+    if "forward" in extra:
+        fwd = extra["forward"]
+        left = jnp.cross(n, fwd)
+        if level is None:
+            x, y = jnp.dot(tilt, fwd), jnp.dot(tilt, left)
+            cx, cy = _axis_clip(d, x, y)
+            # Unclipped, exactly the tilt (the added vector is zero).
+            tilt = tilt + perp((cx - x) * fwd + (cy - y) * left)
+        else:
+            cx, cy = _axis_clip(d, level[0], level[1])
+            tilt = perp(cx * fwd + cy * left)
     sigma = _saturation(jnp.dot(tilt, tilt), d.erection_limit)
-    M_E = -d.erection * sigma * tilt
+    if _has_gain_logic(d):
+        vdot_h = vdot - jnp.dot(vdot, n) * n
+        yaw = jnp.dot(extra["omega"], n) if "omega" in extra else jnp.zeros(())
+        gain = erection_gain(d, extra.get("t"), jnp.dot(vdot_h, vdot_h), yaw)
+        M_E = -gain * sigma * tilt
+    else:
+        M_E = -d.erection * sigma * tilt
     v_c = d.velocity_correction * (v + dv)
     M_C = d.H0 * perp((v_c - jnp.dot(v_c, n) * n) / r)
-    return M_D + M_E + M_C
+    M = M_D + M_E + M_C
+    if "drift" in extra:
+        M = M + perp(extra["drift"])
+    return M
 
 
 def linear_torque(
-    design: GyroPendulum, d, d_dot, v, vdot, dv, g_a, r
+    design: GyroPendulum,
+    d,
+    d_dot,
+    v,
+    vdot,
+    dv,
+    g_a,
+    r,
+    extra: dict | None = None,
+    level=None,
 ) -> Complex[Array, ""]:
     r"""What the torques add to the right-hand side of (17), $A\ddot d = \ldots$
     (module docstring) [N m]:
     $-c\dot d + i\kappa\sigma(d - \dot v/g_a) - is(H_0/r)(v + \delta v)$, all
     complex in the transported frame; `g_a` [m/s^2] is the radial specific
-    force ($g$ in (17)) and `r` [m] the radius ($R$ in (17)).
+    force ($g$ in (17)) and `r` [m] the radius ($R$ in (17)). With how the
+    instrument is built (`extra`, complex in the same frame: `"omega"` the
+    case's horizontal angular velocity and `"yaw"` its vertical part,
+    `"forward"` the case's unit forward axis, `"drift"` the drift torque,
+    `"t"`; `level` the levels' filtered reading, forward + i left): the gain
+    `erection_gain`, the axis limit, the lag, $-ic(\omega_{case} - iv/r)$ for
+    a case-referenced damper and $-im_d$ for the drift.
     """
     des = design
+    extra = {} if extra is None else extra
     tau = d - vdot / jax.lax.complex(g_a, jnp.zeros_like(g_a))
+    if "forward" in extra:
+        phi = extra["forward"]
+        tb = tau * jnp.conj(phi) if level is None else level
+        cx, cy = _axis_clip(des, tb.real, tb.imag)
+        c = jax.lax.complex(cx, cy)
+        # Unclipped and without lag, exactly tau (the added term is zero).
+        tau = tau + phi * (c - tb) if level is None else phi * c
     sigma = _saturation(tau.real**2 + tau.imag**2, des.erection_limit)
     damping = jax.lax.complex(-des.damping, jnp.zeros_like(des.damping)) * d_dot
-    erection = 1j * jax.lax.complex(des.erection * sigma, jnp.zeros_like(sigma)) * tau
+    if _has_gain_logic(des):
+        yaw = extra.get("yaw", jnp.zeros(()))
+        gain = erection_gain(des, extra.get("t"), vdot.real**2 + vdot.imag**2, yaw)
+    else:
+        gain = des.erection
+    erection = 1j * jax.lax.complex(gain * sigma, jnp.zeros_like(sigma)) * tau
     corr = -des.velocity_correction * des.H0 / r
     correction = 1j * jax.lax.complex(corr, jnp.zeros_like(corr)) * (v + dv)
-    return damping + erection + correction
+    total = damping + erection + correction
+    if des.damping_reference == "case":
+        # c P(omega_case,h - n x ndot) -> -i c (omega_h - i v/r): the case's
+        # tilt rate relative to the level frame drives the gyro.
+        rel = extra["omega"] - 1j * v / jax.lax.complex(r, jnp.zeros_like(r))
+        total = total - 1j * as_complex(des.damping) * rel
+    if "drift" in extra:
+        total = total - 1j * extra["drift"]
+    return total
 
 
-__all__ = ["VelocityMeasurementError", "linear_torque", "torque_from"]
+__all__ = [
+    "VelocityMeasurementError",
+    "erection_gain",
+    "extras",
+    "level_reading",
+    "linear_level_reading",
+    "linear_torque",
+    "torque_from",
+    "unpack_extras",
+]
