@@ -51,6 +51,15 @@ enters the motion's run only, the corrector then measuring $s(v + \\delta v)$,
 and the reference's corrector measures exactly: $a$ includes the response to
 $-is(H_0/R)\\delta v$ (no one can compensate an error nobody knows).
 
+**How the instrument is built** (physics.md 1c) acts through the design in
+both models: a case-referenced damper (`damping_reference="case"`) sees the
+carrier's roll and pitch, the erection's axis limit, cut-offs, start-up gain
+and level lag act as in `simulate_linear`/`simulate_nonlinear`. The velocity
+term and the quasi-steady start are those of the running gain `erection`. A
+scenario's `drift` (`GyroDrift`, e.g. a seeded `GyroDrift.gauss_markov`
+realisation) enters the motion's run only, like `measurement_error`, so $a$
+includes the drift's response.
+
 **Window.** Each scenario samples $a$ at `n` equally spaced times on
 [`t_start`, `t_end`] and averages with trapezoidal weights (spectrally accurate
 for the periodic content, as long as the samples resolve the fastest period

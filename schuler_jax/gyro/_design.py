@@ -106,7 +106,16 @@ class GyroPendulum(eqx.Module):
         neither (default `None`: none): the gain is `startup_erection`
         $\\kappa_s$ [N m/rad], $\\ge 0$, for the first `startup_duration`
         $T_s$ [s], $> 0$, after the instrument is switched on at $t = 0$
-        (the motion's time origin), then `erection`.
+        (the motion's time origin), then `erection`. The stability checks
+        (`modes`) see the running gain: a start-up gain above the damping's
+        $c\\,\\omega_1$ makes the nutation grow while it lasts.
+
+    `damping_reference` is a static field of the design, not an argument of
+    the simulators: it says how the instrument is built (a passive or an
+    active damper), so every model and objective that is given the design
+    (the frequency domain's too) sees the same instrument, and it selects a
+    forcing term rather than a value, so it is part of the pytree's
+    structure.
 
     Every numeric field is a float64 scalar array, so a design can be
     differentiated (`jax.grad`) and batched: build a batch with

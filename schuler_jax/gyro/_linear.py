@@ -307,7 +307,13 @@ class _Field(AbstractSplitField):
     apparent vertical divides by, $g(r) + \\dot v\\cdot n$ with
     $\\dot v\\cdot n = \\ddot r - |v|^2/r$ (speed: the $-|v|^2/r$; heave: $g(r)$,
     $\\ddot r$), and the corrector's $1/r$. Switches (0, 0, 1) are (17) itself,
-    to round-off."""
+    to round-off.
+
+    How the instrument is built (physics.md 1c; `_torques.extras`) adds the
+    time-only inputs its torques need after the kinematics (the case's
+    angular velocity and forward axis, the drift, the time), and a
+    `level_lag` adds the levels' filtered reading (Re, Im, forward + i left)
+    to the state, after $\\psi$."""
 
     design: GyroPendulum
     motion: AbstractMotion
@@ -580,15 +586,13 @@ class _Field(AbstractSplitField):
 def _turn_extras(names: tuple, packed, rot):
     """The packed extras with their East/North vectors (the case's horizontal
     angular velocity, forward axis, drift torque) turned by `rot` (complex)."""
-    out, i = [], 0
-    for k in names:
-        size = {"t": 1, "omega": 3, "forward": 2, "drift": 2}[k]
-        part = packed[i : i + size]
-        if k != "t":
-            z = rot * jax.lax.complex(part[0], part[1])
-            part = jnp.concatenate([jnp.stack([z.real, z.imag]), part[2:]])
-        out.append(part)
-        i += size
+    out = []
+    for k, part in unpack_extras(names, "linear", packed).items():
+        if k == "t":
+            out.append(part[None])
+            continue
+        z = rot * jax.lax.complex(part[0], part[1])
+        out.append(jnp.concatenate([jnp.stack([z.real, z.imag]), part[2:]]))
     return jnp.concatenate(out)
 
 
