@@ -64,6 +64,16 @@ SLOW = {
     "test_compare.py::test_small_amplitude_limit_residual_is_third_order",
     "test_time_objectives_torques.py::"
     "test_the_constant_step_objective_is_the_adaptive_one",
+    # Issue 26 (the error sources of real instruments): (8) against (17) and
+    # the time objectives, each with a cheaper sibling in the default run.
+    "test_case_damping.py::"
+    "test_case_damping_in_8_agrees_with_17_in_the_small_angle_limit",
+    "test_case_damping.py::test_compare_models_carries_the_built_instrument",
+    "test_drift.py::test_a_time_scenario_with_a_drift_measures_its_response",
+    "test_erection_built.py::test_turn_error_in_8_agrees_with_17",
+    "test_erection_built.py::test_lag_and_square_limit_in_8_agree_with_17",
+    "test_erection_built.py::test_gradients_through_the_cutoff_and_the_lag",
+    "test_erection_built.py::test_designs_with_a_lag_batch_under_vmap",
 }
 
 
