@@ -14,7 +14,9 @@ HDOP * UERE / sqrt(2) per horizontal axis (UERE 4 m, HDOP 0.9-1.2, so about
 - `voyage.nmea`: the first 300 s as NMEA 0183 RMC/GGA/VTG, with the clock
   set to start at 23:58:00 UTC so that the log runs through midnight;
 - `imu.csv`: the true specific force f = a - g (inertial acceleration less
-  gravity) in East/North/Up [m/s^2] at 1 Hz (noise-free).
+  gravity) in East/North/Up [m/s^2] at 1 Hz (noise-free), in the model's
+  geocentric axes (declared `# reference: model`; a real IMU's are the plumb
+  line's).
 
 The noise is drawn from the seeded generator applied to the truth *as written*
 (`observe(read_truth(...))`), so the tests rebuild the generated values
@@ -39,7 +41,6 @@ IMU_SPAN = DURATION  # s in the accelerometer log
 UERE = 4.0  # m
 SPEED_SIGMA = 0.1  # m/s
 COURSE_SIGMA = 1.0  # deg
-R_EARTH = 6.371e6  # m, the default Earth of schuler-jax
 GPX_START = dt.datetime(2024, 5, 14, 9, 30, 0, tzinfo=dt.UTC)
 NMEA_START = dt.datetime(2024, 5, 14, 23, 58, 0, tzinfo=dt.UTC)
 KNOT = 1852.0 / 3600.0
@@ -69,7 +70,7 @@ def write_truth(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._smoothing import earth_relative_kinematics
+    from schuler_jax.voyage import earth_relative_kinematics
 
     course = truth_course()
     ts = jnp.arange(0.0, DURATION + 1.0)
@@ -114,12 +115,15 @@ def write_imu(path):
     import jax
     import jax.numpy as jnp
 
-    from schuler_jax.carrier._imu import specific_force
+    from schuler_jax import specific_force
 
     course = truth_course()
     ts = jnp.arange(0.0, IMU_SPAN + 1.0)
     f = np.asarray(jax.jit(jax.vmap(lambda t: specific_force(course, t)))(ts))
     with open(path, "w", newline="") as fh:
+        # The model's own geocentric axes, not a levelled IMU's plumb line
+        # (read_specific_force reads this declaration).
+        fh.write("# reference: model (specific_force of the true course)\n")
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["time [s]", "f_east [m/s^2]", "f_north [m/s^2]", "f_up [m/s^2]"])
         for k, t in enumerate(np.asarray(ts)):
@@ -139,6 +143,8 @@ def observe(truth: dict, seed: int = SEED) -> dict:
     """The receiver's noisy fixes of `truth` (full precision, before any
     format rounds them): time, lat, lon [deg], height [m], speed [m/s],
     course [deg], hdop (rounded to 0.01, as logged), sigma [m]."""
+    from schuler_jax.carrier import R_EARTH  # the default Earth's sphere [m]
+
     rng = np.random.default_rng(seed)
     t = truth["time"]
     n = t.shape[0]

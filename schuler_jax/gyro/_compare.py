@@ -68,9 +68,16 @@ from ._linear import _default_dt0, _Field, _initial_state
 from ._nonlinear import NonlinearSolution, simulate_nonlinear
 from ._torques import VelocityMeasurementError
 
+MODELS = ("linear", "nonlinear")
+"""The two models by name: the linear model (17) (`simulate_linear`) and the
+nonlinear model (8) (`simulate_nonlinear`); the objectives, metrics and the
+replay that choose a model by a string take one of these."""
+
 # Rows of effect switches (speed, heave, transported frame) for the four
 # linear models: (17); (17) + speed; (17) + speed + heave; (17) in East/North.
-_SWITCHES = jnp.array(
+# A numpy constant: a jnp array here would start JAX's backend at import, before
+# a program can choose its compilation options (`configure_compilation`).
+_SWITCHES = np.array(
     [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
 )
 
@@ -283,7 +290,7 @@ def _compare(
         d = jax.lax.complex(sol.ys[:, 0], sol.ys[:, 1])
         return cis(s_frame * sol.ys[:, 4]) * d, sol.result
 
-    d_lin, results = jax.vmap(linear)(_SWITCHES)
+    d_lin, results = jax.vmap(linear)(jnp.asarray(_SWITCHES))
     lin_result = diffrax.RESULTS.where(
         jnp.all(results == diffrax.RESULTS.successful),
         diffrax.RESULTS.successful,
@@ -330,4 +337,4 @@ def _compare(
     )
 
 
-__all__ = ["ModelComparison", "compare_models"]
+__all__ = ["MODELS", "ModelComparison", "compare_models"]
