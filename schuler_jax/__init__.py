@@ -133,6 +133,7 @@ if TYPE_CHECKING:
         ClosedFormSolution as ClosedFormSolution,
         ConstantStepsWithBreakpoints as ConstantStepsWithBreakpoints,
         FastGyro as FastGyro,
+        GyroDrift as GyroDrift,
         GyroField as GyroField,
         GyroPendulum as GyroPendulum,
         LinearModelWarning as LinearModelWarning,
