@@ -103,6 +103,27 @@ def test_velocity_error_grid_equals_loop(design):
     np.testing.assert_allclose(ds["velocity_error"].values, ref, rtol=1e-12)
 
 
+def test_velocity_error_is_the_quasi_steady_deviation(design):
+    # With a corrector or erection the metric is |quasi_steady_state|, the one
+    # velocity term i(1 - s) H0 v/(R(k - i kappa)); Magnus's |H0 v/(R k)|, the
+    # metric's old formula, differs there by the factor |1 - s|/|1 - i kappa/k|.
+    motion = sj.Course(30.0, speed=10.0)
+    e, v = motion.earth, motion.horizontal(0.0).v
+    erected = {"erection": 5e-3, "damping": 0.05}  # damped: nutation stable
+    for kw in (
+        {"velocity_correction": 0.6},
+        erected,
+        {**erected, "velocity_correction": 0.3},
+    ):
+        d = design.replace(**kw)
+        got = velocity_error()({"design": d, "motion": motion})
+        want = abs(complex(sj.quasi_steady_state(d, motion)[0]))
+        np.testing.assert_allclose(float(got["velocity_error"]), want, rtol=1e-12)
+        assert not bool(got["failed"])
+        old = abs(float(d.H0) / (float(e.R) * float(sj.stiffness(d, e)))) * abs(v)
+        assert abs(old / want - 1) > 0.4
+
+
 def test_points_and_lhs(acc, freq_base, grid):
     zz, hh = np.meshgrid(Z, H, indexing="ij")
     pts = run_study(

@@ -23,6 +23,7 @@ from ..gyro import (
     NonlinearResults,
     horizon_mean_squares,
     modes,
+    quasi_steady_state,
     simulate_linear,
     simulate_nonlinear,
 )
@@ -155,34 +156,30 @@ acceleration_deviation = frequency_domain
 
 
 def velocity_error(t0: float = 0.0) -> Metric:
-    """The velocity (Earth-rate and speed) error of Magnus (1966) (24),
-    $|iH_0 v/(Rk)|$, at the start `t0` [s] of the motion, with $v$ the
-    inertial horizontal velocity: Magnus's term, without a corrector or
-    erection. It is the modulus of the `quasi_steady_state` deviation
-    (`velocity_term`, $|i(1 - s)H_0v/(R(k - i\\kappa))|$) only for a design
-    with neither; for a corrected or erected design the two differ.
+    """The velocity (Earth-rate and speed) error of Magnus (1966) (24) at the
+    start `t0` [s] of the motion: the modulus of the `quasi_steady_state`
+    deviation, the one velocity term (`velocity_term`)
+    $|i(1 - s)H_0v/(R(k - i\\kappa))|$ with the velocity corrector's gain $s$
+    and the erection $\\kappa$ (physics.md 1b), $v$ the inertial horizontal
+    velocity [m/s]; without either it is Magnus's $|iH_0v/(Rk)|$.
 
     **Returns:** a `Metric` with output `velocity_error` [rad]; failed where the
-    design is unstable or $k = 0$. Needs `design` and `motion`.
+    design is unstable or $k - i\\kappa = 0$. Needs `design` and `motion`.
     """
 
     def fn(s):
         design, motion = s["design"], s["motion"]
         md = modes(design, motion.earth)
-        t = jnp.asarray(t0, dtype=float)
-        # |d0| of quasi_steady_state, d0 = i H0 v/(R k): its modulus needs only
-        # the horizontal part of the inertial v, not the transported frame.
-        v, n = motion.velocity(t), motion.n(t)
-        v_h = jnp.linalg.norm(v - (v @ n) * n)
-        err = jnp.abs(design.H0 / (motion.earth.R * md.k)) * v_h
-        return {"velocity_error": err, "failed": ~md.stable | (md.k == 0)}
+        d0, _ = quasi_steady_state(design, motion, jnp.asarray(t0, dtype=float))
+        singular = (md.k == 0) & (design.erection == 0)
+        return {"velocity_error": jnp.abs(d0), "failed": ~md.stable | singular}
 
     return Metric(
         fn,
         name="velocity_error",
         units="rad",
         requires=("design", "motion"),
-        description="velocity (Earth-rate and speed) error |i H0 v/(R k)|",
+        description="velocity (Earth-rate and speed) error |i(1-s) H0 v/(R(k-i kappa))|",
     )
 
 
