@@ -8,7 +8,7 @@ import jax.numpy as jnp
 
 from .._custom_types import Array, Scalar, ScalarLike, Vector3
 from .._frames import east_north, exp_map, geocentric_unit, rot_z
-from .._validate import check, finite, positive
+from .._validate import check, constrained, finite
 from ._base import (
     AbstractEarthFixedMotion,
     AbstractMotion,
@@ -77,9 +77,10 @@ class SpeedChange(eqx.Module):
     duration: Scalar
 
     def __init__(self, start: ScalarLike, delta: ScalarLike, duration: ScalarLike):
-        self.start = finite("start", start, "s")
-        self.delta = finite("delta", delta, "m/s")
-        self.duration = positive("duration", duration, "s")
+        # Each field against its constraint (`__constraints__`, stated once).
+        self.start = constrained(SpeedChange, "start", start)
+        self.delta = constrained(SpeedChange, "delta", delta)
+        self.duration = constrained(SpeedChange, "duration", duration)
 
 
 class Turn(eqx.Module):
@@ -119,10 +120,11 @@ class Turn(eqx.Module):
         rate: ScalarLike = 0.5,
         ramp: ScalarLike = 20.0,
     ):
-        self.start = finite("start", start, "s")
-        self.angle = finite("angle", angle, "deg")
-        self.rate = positive("rate", rate, "deg/s")
-        self.ramp = positive("ramp", ramp, "s")
+        # Each field against its constraint (`__constraints__`, stated once).
+        self.start = constrained(Turn, "start", start)
+        self.angle = constrained(Turn, "angle", angle)
+        self.rate = constrained(Turn, "rate", rate)
+        self.ramp = constrained(Turn, "ramp", ramp)
 
 
 def _stack(items, cls, fields):

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 
 from .._constants import G_MAGNUS, OMEGA_EARTH, R_EARTH
 from .._custom_types import Scalar, ScalarLike
-from .._validate import finite, positive
+from .._validate import constrained
 
 # The default g of the `Earth`: Magnus's mass attraction on the sphere
 # (`_constants.py` says why it is not standard gravity).
@@ -42,9 +42,10 @@ class Earth(eqx.Module):
         g: ScalarLike = G_EARTH,
         Omega: ScalarLike = OMEGA_EARTH,
     ):
-        self.R = positive("R", R, "m")
-        self.g = positive("g", g, "m/s^2")
-        self.Omega = finite("Omega", Omega, "rad/s")
+        # Each field against its constraint (`__constraints__`, stated once).
+        self.R = constrained(Earth, "R", R)
+        self.g = constrained(Earth, "g", g)
+        self.Omega = constrained(Earth, "Omega", Omega)
 
     @property
     def mu(self) -> Scalar:

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._custom_types import Array, Scalar, ScalarLike
 from .._quadrature import log_nodes as _log_nodes, panel_nodes
-from .._validate import as_float, check, finite, positive
+from .._validate import as_float, check, constrained
 from ._cauchy import AnalyticPiece, CauchyParts, LinearTable, cauchy_transforms
 
 # Number of Gauss-Legendre nodes per panel used to normalise band shapes that
@@ -48,11 +48,6 @@ _WAVE_EDGES_HIGH = (
     *(1.0, 1.03, 1.065, 1.1, 1.15, 1.21, 1.29, 1.4, 1.55, 1.8, 2.2, 3.0),
     *(4.5, 7.5, 14.0, 30.0, 70.0, 170.0, 420.0, 1000.0),
 )
-
-
-def _amplitude(name: str, value, unit: str) -> Array:
-    arr = finite(name, value, unit)
-    return check(name, arr, arr >= 0, f">= 0 {unit}")
 
 
 class AbstractBand(eqx.Module):
@@ -113,11 +108,6 @@ class AbstractBand(eqx.Module):
         return jnp.concatenate([w, -w]), jnp.concatenate([wt, wt])
 
 
-def _asym(value) -> Array:
-    a = finite("asymmetry", value)
-    return check("asymmetry", a, jnp.abs(a) <= 1, "in [-1, 1]")
-
-
 class LogNormalBand(AbstractBand):
     """A band Gaussian in log-frequency: manoeuvres (periods of minutes to an
     hour) or machinery vibration (tens to hundreds of Hz).
@@ -153,10 +143,11 @@ class LogNormalBand(AbstractBand):
         width: ScalarLike = 0.5,
         asymmetry: ScalarLike = 0.0,
     ):
-        self.rms = _amplitude("rms", rms, "m/s^2")
-        self.period = positive("period", period, "s")
-        self.width = positive("width", width, "")
-        self.asymmetry = _asym(asymmetry)
+        # Each field against its constraint (`__constraints__`, stated once).
+        self.rms = constrained(LogNormalBand, "rms", rms)
+        self.period = constrained(LogNormalBand, "period", period)
+        self.width = constrained(LogNormalBand, "width", width)
+        self.asymmetry = constrained(LogNormalBand, "asymmetry", asymmetry)
 
     def shape(self, w):
         w0 = 2 * jnp.pi / self.period
@@ -221,11 +212,11 @@ class WaveBand(AbstractBand):
         gamma: ScalarLike = 3.3,
         asymmetry: ScalarLike = 0.0,
     ):
-        self.rms = _amplitude("rms", rms, "m/s^2")
-        self.peak_period = positive("peak_period", peak_period, "s")
-        g = finite("gamma", gamma)
-        self.gamma = check("gamma", g, g >= 1, ">= 1")
-        self.asymmetry = _asym(asymmetry)
+        # Each field against its constraint (`__constraints__`, stated once).
+        self.rms = constrained(WaveBand, "rms", rms)
+        self.peak_period = constrained(WaveBand, "peak_period", peak_period)
+        self.gamma = constrained(WaveBand, "gamma", gamma)
+        self.asymmetry = constrained(WaveBand, "asymmetry", asymmetry)
 
     def _raw(self, w):
         wp = 2 * jnp.pi / self.peak_period
@@ -317,7 +308,7 @@ class TabulatedBand(AbstractBand):
         )
         var = jnp.sum(0.5 * (density[1:] + density[:-1]) * jnp.diff(omega))
         self.rms = jnp.sqrt(var)
-        self.asymmetry = _asym(asymmetry)
+        self.asymmetry = constrained(TabulatedBand, "asymmetry", asymmetry)
 
     def shape(self, w):
         g = jnp.interp(w, self.omega, self.density, left=0.0, right=0.0)

@@ -8,18 +8,16 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from .._constraints import constraints_of
 from .._custom_types import ScalarLike
 from .._validate import positive
 from .._x64 import ensure_x64
 from ..carrier import Earth, default_earth
 from ..gyro import GyroPendulum, fast_gyro_tuning, modes
 
-# Fields whose lower bound may be 0 (then mapped linearly), and their ranges.
-_TORQUES = {
-    "damping": (0.0, float("inf")),
-    "erection": (0.0, float("inf")),
-    "velocity_correction": (0.0, 2.0),
-}
+# Fields whose lower bound may be 0 (then mapped linearly): the torques of
+# real instruments, in the design's own ranges (`GyroPendulum.__constraints__`).
+_TORQUES = ("damping", "erection", "velocity_correction")
 _ALLOWED = ("z_M", "z_M/z_26", "H0", "spin", "A", "C", "m", *_TORQUES)
 
 
@@ -102,9 +100,11 @@ class DesignSpace(eqx.Module):
                 )
             lo, hi = (float(x) for x in b)
             if f in _TORQUES:
-                r_lo, r_hi = _TORQUES[f]
+                c = constraints_of(GyroPendulum)[f]
+                r_lo, r_hi = (float(x) for x in c.bounds(None))  # numbers
                 if not (r_lo <= lo < hi <= r_hi) or not jnp.isfinite(hi):
-                    rng = "0 <= lower < upper " + ("<= 2" if r_hi == 2 else "< inf")
+                    op = "<=" if c.high_inclusive else "<"
+                    rng = f"{r_lo:g} <= lower < upper {op} {r_hi:g}"
                     raise ValueError(f"`bounds[{f!r}]` must be {rng}, got {b}.")
             elif not (0 < lo < hi) or not jnp.isfinite(hi):
                 raise ValueError(
