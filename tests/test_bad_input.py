@@ -12,6 +12,7 @@ import importlib.util
 import json
 import math
 import pathlib
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -351,6 +352,10 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, argv, words):
 
 
 def _program(name):
+    # As `python optimise/NAME.py` would: the program's folder on the path,
+    # for the programs' shared command line (`optimise/_tune_options.py`).
+    if str(ROOT / "optimise") not in sys.path:
+        sys.path.insert(0, str(ROOT / "optimise"))
     spec = importlib.util.spec_from_file_location(
         name, ROOT / "optimise" / f"{name}.py"
     )
