@@ -49,8 +49,8 @@ import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
 from .._custom_types import ScalarLike, Vector3
-from .._validate import as_float, as_scalar, check, finite, positive
-from ._noise import gauss_markov_lines, white_lines
+from .._validate import as_scalar, check, finite, positive
+from ._noise import gauss_markov_lines, line_fields, white_lines
 
 # deg/h -> rad/s, deg/sqrt(h) -> rad/sqrt(s), deg/h/sqrt(h) -> rad/s/sqrt(s).
 DEG_PER_HOUR = math.pi / 180.0 / 3600.0
@@ -128,16 +128,7 @@ class GyroDrift(eqx.Module):
         # Real pairs: the module travels inside the vector field that diffrax
         # integrates, which warns on complex leaves.
         self.bias = _complex_scalar("bias", bias, "N m")
-        W = jnp.atleast_1d(as_float("W", W))
-        c = jnp.atleast_1d(jnp.asarray(c, dtype=jnp.complex128))
-        if W.ndim != 1 or W.shape != c.shape:
-            raise ValueError(
-                f"`W` and `c` must be 1-D of equal length (one entry per line); got "
-                f"shapes {W.shape} and {c.shape}."
-            )
-        self.W = check("W", W, jnp.all(jnp.isfinite(W)), "real [rad/s]")
-        c = jnp.stack([c.real, c.imag], axis=-1)
-        self.c = check("c", c, jnp.all(jnp.isfinite(c)), "complex [N m]")
+        self.W, self.c = line_fields(W, c, "N m")
 
     # -- declared in the units of the trade ---------------------------------
 

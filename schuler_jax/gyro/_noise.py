@@ -18,7 +18,24 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Complex, Float
 
-from .._validate import positive
+from .._validate import as_float, check, positive
+
+
+def line_fields(W, c, unit: str) -> tuple[Array, Array]:
+    r"""The checked fields of a sum of lines $\sum_k c_k e^{iW_k t}$: `W`
+    [rad/s] finite, 1-D; `c` [`unit`] finite complex of the same length,
+    stored as real pairs (..., 2) (the modules travel inside the vector field
+    that diffrax integrates, which warns on complex leaves)."""
+    W = jnp.atleast_1d(as_float("W", W))
+    c = jnp.atleast_1d(jnp.asarray(c, dtype=jnp.complex128))
+    if W.ndim != 1 or W.shape != c.shape:
+        raise ValueError(
+            f"`W` and `c` must be 1-D of equal length (one entry per line); got "
+            f"shapes {W.shape} and {c.shape}."
+        )
+    W = check("W", W, jnp.all(jnp.isfinite(W)), "real [rad/s]")
+    c = jnp.stack([c.real, c.imag], axis=-1)
+    return W, check("c", c, jnp.all(jnp.isfinite(c)), f"complex [{unit}]")
 
 
 def _lines(u, rms, key_phase, n: int):

@@ -103,7 +103,7 @@ from .._custom_types import ScalarLike, Vector3
 from .._frames import as_complex
 from .._validate import as_float, check
 from ._design import GyroPendulum
-from ._noise import gauss_markov_lines
+from ._noise import gauss_markov_lines, line_fields
 
 
 class VelocityMeasurementError(eqx.Module):
@@ -142,16 +142,7 @@ class VelocityMeasurementError(eqx.Module):
         # vector field that diffrax integrates, which warns on complex leaves.
         b = jnp.stack([b.real, b.imag])
         self.bias = check("bias", b, jnp.all(jnp.isfinite(b)), "complex [m/s]")
-        W = jnp.atleast_1d(as_float("W", W))
-        c = jnp.atleast_1d(jnp.asarray(c, dtype=jnp.complex128))
-        if W.ndim != 1 or W.shape != c.shape:
-            raise ValueError(
-                f"`W` and `c` must be 1-D of equal length (one entry per line); got "
-                f"shapes {W.shape} and {c.shape}."
-            )
-        self.W = check("W", W, jnp.all(jnp.isfinite(W)), "real [rad/s]")
-        c = jnp.stack([c.real, c.imag], axis=-1)
-        self.c = check("c", c, jnp.all(jnp.isfinite(c)), "complex [m/s]")
+        self.W, self.c = line_fields(W, c, "m/s")
 
     @classmethod
     def gauss_markov(
