@@ -77,6 +77,14 @@ OPTIONS = {
     "`urre`": "`--urre`",
     "`sigma`": "`--sigma`",
     "`tolerance`": "`--tolerance`",
+    # diffrax's advice names an argument this program does not have. An
+    # accelerometer log's every sample is a kink the solver steps onto, and
+    # a real IMU's noise keeps the steps between them short (the PX4 sample
+    # flight with its accelerometer runs out of steps).
+    "Try increasing `max_steps`.": (
+        "An accelerometer log's noise keeps the solver's steps short: replay "
+        "the GPS alone (`--gps-only`) or a shorter `--span`."
+    ),
 }
 FIELDS = {"m": "kg", "A": "kg m^2", "C": "kg m^2", "z_M": "m", "H0": "kg m^2/s"}
 ARCSEC = math.pi / (180 * 3600)

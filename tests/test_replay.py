@@ -186,6 +186,17 @@ def test_program_replays_real_logs(real_runs, name, fixes):
         assert float(np.abs(nl - dev).max()) < 20 * ARCSEC
 
 
+def test_program_messages_name_its_own_options(program):
+    """A library or diffrax message, reprinted, names what this program has:
+    its options, not the library's arguments (it has no `max_steps`)."""
+    text = program.options(
+        "pass a larger `max_gap`. The maximum number of solver steps was "
+        "reached. Try increasing `max_steps`."
+    )
+    assert "`--max-gap`" in text and "`--gps-only`" in text
+    assert "max_steps" not in text and "`max_gap`" not in text
+
+
 def test_program_bad_file_names_the_line(program, capsys, tmp_path):
     rows = open(os.path.join(VOYAGES, "voyage.csv")).read().splitlines()
     fields = rows[12].split(",")
