@@ -77,13 +77,13 @@ OPTIONS = {
     "`urre`": "`--urre`",
     "`sigma`": "`--sigma`",
     "`tolerance`": "`--tolerance`",
-    # diffrax's advice names an argument this program does not have. An
-    # accelerometer log's every sample is a kink the solver steps onto, and
-    # a real IMU's noise keeps the steps between them short (the PX4 sample
-    # flight with its accelerometer runs out of steps).
+    # diffrax's advice names an argument this program does not have. The PX4
+    # sample flight with its accelerometer (1298 samples in 6.5 s) needs more
+    # than the 16 steps per sample + 16384 of `sj.replay`: steps under 0.13
+    # ms against its 4.9 ms sample interval (cause not yet found).
     "Try increasing `max_steps`.": (
-        "An accelerometer log's noise keeps the solver's steps short: replay "
-        "the GPS alone (`--gps-only`) or a shorter `--span`."
+        "An accelerometer log can need more solver steps than the limit: "
+        "replay the GPS alone (`--gps-only`) or a shorter `--span`."
     ),
 }
 FIELDS = {"m": "kg", "A": "kg m^2", "C": "kg m^2", "z_M": "m", "H0": "kg m^2/s"}
