@@ -77,13 +77,10 @@ OPTIONS = {
     "`urre`": "`--urre`",
     "`sigma`": "`--sigma`",
     "`tolerance`": "`--tolerance`",
-    # diffrax's advice names an argument this program does not have. The PX4
-    # sample flight with its accelerometer (1298 samples in 6.5 s) needs more
-    # than the 16 steps per sample + 16384 of `sj.replay`: steps under 0.13
-    # ms against its 4.9 ms sample interval (cause not yet found).
+    # diffrax's advice names an argument this program does not have.
     "Try increasing `max_steps`.": (
-        "An accelerometer log can need more solver steps than the limit: "
-        "replay the GPS alone (`--gps-only`) or a shorter `--span`."
+        "This program has no step limit to raise: replay a shorter `--span`, "
+        "or the GPS alone (`--gps-only`)."
     ),
 }
 FIELDS = {"m": "kg", "A": "kg m^2", "C": "kg m^2", "z_M": "m", "H0": "kg m^2/s"}

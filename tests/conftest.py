@@ -86,6 +86,9 @@ SLOW = {
     # test_plumb_and_model_references_at_rest checks the same acceleration
     # to 1e-12 m/s^2 in the default run.
     "test_logs_imu.py::test_levelled_imu_at_rest_for_an_hour_is_the_models_answer",
+    # The PX4 flight with its accelerometer end to end (about 40 s of
+    # compilation for its own length bucket).
+    "test_replay.py::test_program_replays_the_flight_with_its_accelerometer",
     "test_time_objectives_torques.py::"
     "test_the_constant_step_objective_is_the_adaptive_one",
     # Issue 26 (the error sources of real instruments): (8) against (17) and

@@ -186,6 +186,47 @@ def test_program_replays_real_logs(real_runs, name, fixes):
         assert float(np.abs(nl - dev).max()) < 20 * ARCSEC
 
 
+def test_a_padded_accelerometer_log_holds_its_last_value():
+    """`sj.replay` pads an accelerometer log to its length bucket and solves
+    over the padding too: the padded log is the log up to its last sample and
+    holds the last value after it (the last piece's cubic, extrapolated over
+    the padding, ran the PX4 flight's solve out of steps)."""
+    from schuler_jax.voyage import _imu
+
+    flight = sj.read_ulog(ULOG)
+    track = sj.SmoothedTrack.from_log(flight.gps)
+    log = sj.SpecificForceReplay.from_log(track, flight.imu)
+    t = np.asarray(log.times)
+    extra = t[-1] + 0.005 * np.arange(1, 41)
+    padded = _imu._simulation_copy(log, track, extra)
+    inside = np.linspace(t[0], t[-1], 4001)
+    a, b = (np.asarray(jax.vmap(m._logged)(inside)) for m in (log, padded))
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    after = np.asarray(jax.vmap(padded._logged)(np.concatenate([extra, extra + 1])))
+    np.testing.assert_array_equal(after, np.broadcast_to(after[0], after.shape))
+    np.testing.assert_allclose(after[0], a[-1], rtol=0, atol=1e-12 * np.abs(a).max())
+
+
+def test_program_replays_the_flight_with_its_accelerometer(program, tmp_path):
+    """The PX4 flight end to end with its own accelerometer (the default for a
+    ULog): the deviation its motion causes is finite, within arc-seconds,
+    and the linear and nonlinear models agree."""
+    import contextlib
+    import io
+
+    text, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(text), contextlib.redirect_stderr(err):
+        rc = program.main([ULOG, "--ensemble", "8", "--out", str(tmp_path)])
+    assert rc == 0, err.getvalue()
+    with xr.open_dataset(tmp_path / "replay.nc") as ds:
+        dev = ds["deviation_linear_east"] + 1j * ds["deviation_linear_north"]
+        steady = ds["deviation_steady_east"] + 1j * ds["deviation_steady_north"]
+        motion = np.abs((dev - steady).values)
+        assert np.all(np.isfinite(motion)) and motion.max() < 100 * ARCSEC
+        nl = ds["deviation_nonlinear_east"] + 1j * ds["deviation_nonlinear_north"]
+        assert float(np.abs(nl - dev).max()) < 20 * ARCSEC
+
+
 def test_program_messages_name_its_own_options(program):
     """A library or diffrax message, reprinted, names what this program has:
     its options, not the library's arguments (it has no `max_steps`)."""

@@ -34,7 +34,6 @@ North, Up), body axes FLU (forward, left, up), everywhere in schuler-jax.
 
 import dataclasses
 import datetime as dt
-import math
 import os
 import re
 from collections.abc import Mapping
@@ -416,29 +415,25 @@ def _simulation_copy(
     replay: SpecificForceReplay, track: AbstractMotion, extra
 ) -> SpecificForceReplay:
     """The replay over `track`, with its log padded by samples at `extra` [s]
-    (strictly increasing, after the last sample), each carrying the last
-    piece's polynomial re-centred there: the same motion everywhere, one
-    shape for logs of different lengths (`replay` pads to length buckets)."""
+    (strictly increasing, after the last sample): the same motion up to the
+    last sample, one shape for logs of different lengths (`replay` pads to
+    length buckets). From the last sample on, the specific force stays at its
+    last value: the padded span (up to the bucket's end, tens of seconds for
+    a short log) is solved too, and the last piece's cubic extrapolated that
+    far grows without bound (the PX4 sample flight's ran the solver out of
+    steps)."""
     extra = np.asarray(extra, dtype=np.float64)
     times = np.asarray(replay.times)
     coeffs = np.asarray(replay.coeffs)
-    n = coeffs.shape[1]
-    base_t, base = times[-2], coeffs[-2]  # the piece that extrapolates
-
-    def centred(t):
-        h = t - base_t
-        out = np.zeros_like(base)
-        for j in range(n):
-            for k in range(j, n):
-                out[j] += math.comb(k, j) * base[k] * h ** (k - j)
-        return out
-
+    # One piece per interval: the log's K - 1, then one from each of the
+    # last sample and the extra ones but the last, holding the value at the
+    # last sample (from the last piece, which starts at times[-2]).
+    h = times[-1] - times[-2]
+    held = np.zeros_like(coeffs[-1])
+    held[0] = sum(coeffs[-1][k] * h**k for k in range(coeffs.shape[1]))
     new_t = np.concatenate([times, extra])
     new_c = np.concatenate(
-        [
-            coeffs[:-1],
-            np.stack([centred(t) for t in np.concatenate([times[-1:], extra])]),
-        ]
+        [coeffs, np.broadcast_to(held, (extra.shape[0],) + held.shape)]
     )
     return eqx.tree_at(
         lambda m: (m.track, m.times, m.coeffs),
