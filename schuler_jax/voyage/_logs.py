@@ -150,6 +150,16 @@ class _Skips:
             items = items[:limit] + [f"... and {len(items) - limit} more kinds"]
         return "; ".join(items)
 
+    def require_two(self, count: int, what: str) -> None:
+        """Refuse a log with fewer than two usable fixes (`count` of `what`,
+        e.g. "fixes"), saying what was skipped."""
+        if count >= 2:
+            return
+        why = f"{count} {what}; need >= 2."
+        if self.report():
+            why += f" Skipped: {self.summary()}."
+        raise LogFormatError(self.source, None, why)
+
     def warn(self):
         loud = [x for x in self.report() if x.kind not in _QUIET_KINDS]
         if loud:

@@ -112,11 +112,7 @@ def read_gpx(path, *, max_gap: float | None = None, strict: bool = False) -> Voy
             skips.add("track point with <fix>none</fix>", int(lines[i]), quoted[i])
         else:
             keep.append(i)
-    if len(keep) < 2:
-        why = f"{len(keep)} track points with a time and a fix; need >= 2."
-        if skips.report():
-            why += f" Skipped: {skips.summary()}."
-        raise LogFormatError(source, None, why)
+    skips.require_two(len(keep), "track points with a time and a fix")
     points = [points[i] for i in keep]
     places = tuple(places[i] for i in keep)
     times: list[dt.datetime] = []
@@ -538,11 +534,7 @@ def read_nmea(
             assert quality is not None  # read above for every GGA
             _merge(ep, "quality", (float(quality), 0.0), 0.0, at)
 
-    if len(epochs) < 2:
-        why = f"{len(epochs)} fixes; need >= 2."
-        if skips.report():
-            why += f" Skipped: {skips.summary()}."
-        raise LogFormatError(source, None, why)
+    skips.require_two(len(epochs), "fixes")
     places = tuple(f"line {e.line}" for e in epochs)
     stamps = _fill_dates(epochs, date)
     t0 = stamps[0]

@@ -169,11 +169,7 @@ def read_ulog(
             skips.add(f"repeated fix ({topic}, same time_utc_usec)", i, text)
         else:
             keep.append(i)
-    if len(keep) < 2:
-        why = f"{len(keep)} GPS fixes in {topic}; need >= 2."
-        if skips.report():
-            why += f" Skipped: {skips.summary()}."
-        raise LogFormatError(source, None, why)
+    skips.require_two(len(keep), f"GPS fixes in {topic}")
     k = np.array(keep)
     if utc[k[0]] <= 0:
         raise LogFormatError(source, f"{topic}[{k[0]}]", "no UTC time (time_utc_usec).")
