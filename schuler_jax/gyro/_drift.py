@@ -170,10 +170,9 @@ class GyroDrift(eqx.Module):
         seed); `bias_rate`: a constant drift [deg/h]; `axes`; `n_lines`.
         """
         N = _nonnegative("random_walk", random_walk, "deg/sqrt(h)")
-        w_max = positive("max_frequency", max_frequency, "rad/s")
-        rms = N * DEG_PER_ROOT_HOUR * jnp.sqrt(2 * w_max / jnp.pi)
-        W, c = white_lines(rms, w_max, key, n_lines=n_lines)
-        return cls._of_rate(bias_rate, W, c, H0, axes)
+        return cls._white(
+            N * DEG_PER_ROOT_HOUR, max_frequency, H0, key, bias_rate, axes, n_lines
+        )
 
     @classmethod
     def gauss_markov(
@@ -226,10 +225,26 @@ class GyroDrift(eqx.Module):
         [deg/h]; `axes`; `n_lines`.
         """
         K = _nonnegative("rate_random_walk", rate_random_walk, "deg/h/sqrt(h)")
+        return cls._white(
+            K * DEG_PER_HOUR_ROOT_HOUR,
+            max_frequency,
+            H0,
+            key,
+            bias_rate,
+            axes,
+            n_lines,
+            integrated=True,
+        )
+
+    @classmethod
+    def _white(cls, intensity, max_frequency, H0, key, bias_rate, axes, n_lines, **kw):
+        """White lines of `intensity` per axis [rad/s/sqrt(s), or its rate
+        for a random walk] band-limited to `max_frequency`: complex rms
+        intensity sqrt(2 W_max/pi) (`white`, `random_walk`)."""
         w_max = positive("max_frequency", max_frequency, "rad/s")
-        rms = K * DEG_PER_HOUR_ROOT_HOUR * jnp.sqrt(2 * w_max / jnp.pi)
+        rms = intensity * jnp.sqrt(2 * w_max / jnp.pi)
         W, c = white_lines(rms, w_max, key, n_lines=n_lines)
-        return cls._of_rate(bias_rate, W, c, H0, axes, integrated=True)
+        return cls._of_rate(bias_rate, W, c, H0, axes, **kw)
 
     @classmethod
     def _of_rate(cls, bias_rate, W, c, H0, axes, integrated=False):
